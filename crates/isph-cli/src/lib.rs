@@ -1,0 +1,3 @@
+//! isph command-line front end: case files, run loop, output writers.
+
+pub mod output;

@@ -1,0 +1,4 @@
+//! Output writers: VTK particle files, plots.
+
+pub mod plot;
+pub mod vtk;

@@ -1,0 +1,4 @@
+//! The pressure Poisson equation: source term, assembly by particle kind, sparse storage, solve.
+
+pub mod csr;
+pub mod solve;
