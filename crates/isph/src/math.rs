@@ -47,7 +47,142 @@ pub fn dot(a: &[Real], b: &[Real]) -> Real {
 /// Parallel maximum of `f(k)` over `0..n` (order-independent, hence deterministic); `0` for `n = 0`.
 pub fn max_by<F>(n: usize, f: F) -> Real
 where
-    F: Fn(usize) -> Real + Sync,
+    F: Fn(usize) -> Real + Sync + Send,
 {
     (0..n).into_par_iter().map(f).reduce(|| 0.0, Real::max)
+}
+
+/// Runs `f(row, a_row, b_row)` in parallel over the rows of two arrays laid out in compressed-row
+/// form (`offsets[r]..offsets[r + 1]` is row `r`), handing each row its own disjoint mutable
+/// slices. Rows are split recursively with `rayon::join`, so nothing is allocated and each row is
+/// written by exactly one task (gather, never scatter).
+pub fn par_rows_mut<A, B, F>(offsets: &[usize], a: &mut [A], b: &mut [B], f: &F)
+where
+    A: Send,
+    B: Send,
+    F: Fn(usize, &mut [A], &mut [B]) + Sync,
+{
+    fn split<A: Send, B: Send, F: Fn(usize, &mut [A], &mut [B]) + Sync>(
+        offsets: &[usize],
+        lo: usize,
+        hi: usize,
+        a: &mut [A],
+        b: &mut [B],
+        f: &F,
+    ) {
+        const SERIAL_ROWS: usize = 512;
+        if hi - lo <= SERIAL_ROWS {
+            let (mut a, mut b) = (a, b);
+            for r in lo..hi {
+                let len = offsets[r + 1] - offsets[r];
+                let (ra, rest_a) = a.split_at_mut(len);
+                let (rb, rest_b) = b.split_at_mut(len);
+                f(r, ra, rb);
+                a = rest_a;
+                b = rest_b;
+            }
+            return;
+        }
+        let mid = lo + (hi - lo) / 2;
+        let cut = offsets[mid] - offsets[lo];
+        let (a_lo, a_hi) = a.split_at_mut(cut);
+        let (b_lo, b_hi) = b.split_at_mut(cut);
+        rayon::join(
+            || split(offsets, lo, mid, a_lo, b_lo, f),
+            || split(offsets, mid, hi, a_hi, b_hi, f),
+        );
+    }
+    let n_rows = offsets.len().saturating_sub(1);
+    if n_rows == 0 {
+        return;
+    }
+    let len = offsets[n_rows] - offsets[0];
+    split(offsets, 0, n_rows, &mut a[..len], &mut b[..len], f);
+}
+
+/// Serial exclusive prefix sum: `offsets[0] = 0`, `offsets[r + 1] = offsets[r] + counts[r]`.
+/// `offsets` is resized to `counts.len() + 1` (reusing its capacity).
+pub fn prefix_sum(counts: &[usize], offsets: &mut Vec<usize>) {
+    offsets.clear();
+    offsets.push(0);
+    let mut acc = 0;
+    for &c in counts {
+        acc += c;
+        offsets.push(acc);
+    }
+}
+
+/// Determinant and inverse of a small `D × D` matrix (`D` = 1, 2 or 3) by cofactors.
+///
+/// Written out because nalgebra's generic `determinant`/`try_inverse` need dimension bounds that
+/// would spread to every signature generic over `D`. The inverse is `None` when `det = 0`.
+pub fn det_inverse<const D: usize>(m: &Matrix<D>) -> (Real, Option<Matrix<D>>) {
+    let mut inv = Matrix::<D>::zeros();
+    let det = match D {
+        1 => {
+            let d = m[(0, 0)];
+            if d != 0.0 {
+                inv[(0, 0)] = 1.0 / d;
+            }
+            d
+        }
+        2 => {
+            let d = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
+            if d != 0.0 {
+                inv[(0, 0)] = m[(1, 1)] / d;
+                inv[(0, 1)] = -m[(0, 1)] / d;
+                inv[(1, 0)] = -m[(1, 0)] / d;
+                inv[(1, 1)] = m[(0, 0)] / d;
+            }
+            d
+        }
+        3 => {
+            let c = |r: usize, k: usize| {
+                let (r1, r2) = ((r + 1) % 3, (r + 2) % 3);
+                let (k1, k2) = ((k + 1) % 3, (k + 2) % 3);
+                m[(r1, k1)] * m[(r2, k2)] - m[(r1, k2)] * m[(r2, k1)]
+            };
+            let d = m[(0, 0)] * c(0, 0) + m[(0, 1)] * c(0, 1) + m[(0, 2)] * c(0, 2);
+            if d != 0.0 {
+                for r in 0..3 {
+                    for k in 0..3 {
+                        inv[(k, r)] = c(r, k) / d;
+                    }
+                }
+            }
+            d
+        }
+        _ => unreachable!("isph supports 1, 2 and 3 dimensions"),
+    };
+    (det, (det != 0.0).then_some(inv))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn small_inverses_are_inverses() {
+        let m2 = Matrix::<2>::new(2.0, 0.5, 0.3, 1.5);
+        let (d2, i2) = det_inverse(&m2);
+        assert!((d2 - (3.0 - 0.15)).abs() < 1e-14);
+        assert!((m2 * i2.unwrap() - Matrix::<2>::identity()).norm() < 1e-14);
+        let m3 = Matrix::<3>::new(2.0, 0.5, 0.1, 0.3, 1.5, -0.2, 0.4, 0.0, 3.0);
+        let (d3, i3) = det_inverse(&m3);
+        assert!((d3 - m3.lu().determinant()).abs() < 1e-12);
+        assert!((m3 * i3.unwrap() - Matrix::<3>::identity()).norm() < 1e-13);
+        assert!(det_inverse(&Matrix::<2>::zeros()).1.is_none());
+    }
+
+    #[test]
+    fn reductions_do_not_depend_on_thread_count() {
+        let a: Vec<Real> = (0..100_003).map(|k| ((k * 7919) % 1000) as Real * 1e-3 + 0.1).collect();
+        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        let d1 = one.install(|| dot(&a, &a));
+        let d2 = two.install(|| dot(&a, &a));
+        assert_eq!(d1.to_bits(), d2.to_bits());
+        let serial: Real = a.iter().map(|x| x * x).sum();
+        assert!((d1 - serial).abs() < 1e-9 * serial);
+    }
 }

@@ -1,0 +1,438 @@
+//! Headless PNG line/scatter charts (diagnostics such as energy or pressure
+//! histories).
+//!
+//! Text is rendered with an embedded copy of DejaVu Sans through plotters'
+//! `ab_glyph` backend, so no system fonts (fontconfig/freetype) are needed at
+//! run time. The font licence is in `crates/isph-cli/assets/LICENSE-DejaVu.txt`.
+
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use plotters::prelude::*;
+use plotters::style::{register_font, FontStyle};
+
+/// Width of every chart, in pixels.
+pub const WIDTH: u32 = 1000;
+/// Height of every chart, in pixels.
+pub const HEIGHT: u32 = 700;
+
+/// Font family name under which the embedded font is registered.
+const FONT_FAMILY: &str = "sans-serif";
+/// DejaVu Sans, embedded so the binary needs no system fonts.
+const FONT_BYTES: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
+
+/// Relative margin added on each side of the data range.
+const MARGIN: f64 = 0.05;
+
+/// How a series is drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Style {
+    /// A polyline through the points, in order; it is broken at non-finite
+    /// points.
+    Line,
+    /// One filled circle per point.
+    Points,
+}
+
+/// One named data series (x, y).
+#[derive(Debug, Clone, Copy)]
+pub struct Series<'a> {
+    /// Legend text; an empty label gives no legend entry.
+    pub label: &'a str,
+    /// The data points `(x, y)`; points with a non-finite coordinate are
+    /// skipped.
+    pub points: &'a [(f64, f64)],
+    /// How the series is drawn.
+    pub style: Style,
+}
+
+/// Error writing a chart; every variant names the output file.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// No series had a single point with both coordinates finite, so there is
+    /// nothing to plot (the file is not written).
+    #[error("plot {}: no finite data points to plot", .path.display())]
+    NoData {
+        /// The chart file that was to be written.
+        path: PathBuf,
+    },
+    /// The embedded font could not be registered.
+    #[error("plot {}: font setup failed: {message}", .path.display())]
+    Font {
+        /// The chart file that was to be written.
+        path: PathBuf,
+        /// What went wrong.
+        message: String,
+    },
+    /// Drawing or encoding/writing the PNG failed.
+    #[error("plot {}: {message}", .path.display())]
+    Draw {
+        /// The chart file that was to be written.
+        path: PathBuf,
+        /// What went wrong, as reported by the plotting backend.
+        message: String,
+    },
+}
+
+/// Registers the embedded font with plotters, once per process.
+fn ensure_font() -> Result<(), String> {
+    static REGISTERED: OnceLock<Result<(), String>> = OnceLock::new();
+    REGISTERED
+        .get_or_init(|| {
+            register_font(FONT_FAMILY, FontStyle::Normal, FONT_BYTES)
+                .map_err(|_| "embedded DejaVuSans.ttf is not a valid font".to_string())
+        })
+        .clone()
+}
+
+/// Distinct colour for series number `i`: the ten "Tableau 10" colours, then
+/// hues spread by the golden angle.
+fn series_colour(i: usize) -> RGBColor {
+    const BASE: [(u8, u8, u8); 10] = [
+        (0x1f, 0x77, 0xb4),
+        (0xff, 0x7f, 0x0e),
+        (0x2c, 0xa0, 0x2c),
+        (0xd6, 0x27, 0x28),
+        (0x94, 0x67, 0xbd),
+        (0x8c, 0x56, 0x4b),
+        (0xe3, 0x77, 0xc2),
+        (0x7f, 0x7f, 0x7f),
+        (0xbc, 0xbd, 0x22),
+        (0x17, 0xbe, 0xcf),
+    ];
+    if let Some(&(r, g, b)) = BASE.get(i) {
+        return RGBColor(r, g, b);
+    }
+    let hue = (0.07 + (i - BASE.len()) as f64 * 0.618_033_988_75).fract();
+    let (r, g, b) = HSLColor(hue, 0.65, 0.45).rgb();
+    RGBColor(r, g, b)
+}
+
+/// Whether both coordinates of a point are finite.
+fn is_finite(&(x, y): &(f64, f64)) -> bool {
+    x.is_finite() && y.is_finite()
+}
+
+/// Smallest and largest finite x and y over all series, or `None` if no
+/// point is finite.
+fn data_bounds(series: &[Series<'_>]) -> Option<((f64, f64), (f64, f64))> {
+    series
+        .iter()
+        .flat_map(|s| s.points.iter())
+        .filter(|p| is_finite(p))
+        .fold(None, |acc, &(x, y)| {
+            Some(match acc {
+                None => ((x, x), (y, y)),
+                Some(((x0, x1), (y0, y1))) => ((x0.min(x), x1.max(x)), (y0.min(y), y1.max(y))),
+            })
+        })
+}
+
+/// Axis range covering `[lo, hi]` with a 5 % margin each side. A degenerate
+/// (zero or vanishingly small) span is widened to ±5 % of the value, or ±0.5
+/// around zero. The result is always finite with `start < end`.
+fn padded_range(lo: f64, hi: f64) -> Range<f64> {
+    let scale = lo.abs().max(hi.abs());
+    // Written so that `hi - lo` cannot overflow.
+    let span = 0.5 * hi - 0.5 * lo;
+    let (start, end) = if span > scale * 1e-12 {
+        let margin = 2.0 * MARGIN * span;
+        (lo - margin, hi + margin)
+    } else {
+        let centre = 0.5 * lo + 0.5 * hi;
+        let half = if scale > 0.0 { MARGIN * scale } else { 0.5 };
+        (centre - half, centre + half)
+    };
+    start.max(f64::MIN)..end.min(f64::MAX)
+}
+
+/// Splits a polyline at its non-finite points into finite runs.
+fn finite_runs(points: &[(f64, f64)]) -> impl Iterator<Item = &[(f64, f64)]> {
+    points
+        .split(|p| !is_finite(p))
+        .filter(|run| !run.is_empty())
+}
+
+/// Writes a 2D chart of `series` to the PNG file `path` (1000×700 px) with a
+/// title, axis labels and a legend.
+///
+/// The axis ranges cover every finite point of every series with a 5 %
+/// margin; points with a non-finite coordinate are ignored (a [`Style::Line`]
+/// series is broken there). Each series gets its own colour. A range that is
+/// degenerate (e.g. all x equal) is widened so the chart can still be drawn.
+///
+/// # Errors
+///
+/// [`PlotError::NoData`] if no series has a finite point (nothing is
+/// written), otherwise [`PlotError::Draw`] if drawing or writing the file
+/// fails (e.g. its directory does not exist).
+pub fn line_chart(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series<'_>],
+) -> Result<(), PlotError> {
+    let ((x_min, x_max), (y_min, y_max)) =
+        data_bounds(series).ok_or_else(|| PlotError::NoData {
+            path: path.to_path_buf(),
+        })?;
+    ensure_font().map_err(|message| PlotError::Font {
+        path: path.to_path_buf(),
+        message,
+    })?;
+    let draw_err = |e: &dyn std::fmt::Display| PlotError::Draw {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+
+    let root = BitMapBackend::new(path, (WIDTH, HEIGHT)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| draw_err(&e))?;
+
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, (FONT_FAMILY, 30))
+        .margin(20)
+        .x_label_area_size(60)
+        .y_label_area_size(90)
+        .build_cartesian_2d(padded_range(x_min, x_max), padded_range(y_min, y_max))
+        .map_err(|e| draw_err(&e))?;
+
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .label_style((FONT_FAMILY, 16))
+        .axis_desc_style((FONT_FAMILY, 20))
+        .light_line_style(RGBColor(0xee, 0xee, 0xee))
+        .bold_line_style(RGBColor(0xcc, 0xcc, 0xcc))
+        .draw()
+        .map_err(|e| draw_err(&e))?;
+
+    let mut any_label = false;
+    for (i, s) in series.iter().enumerate() {
+        let colour = series_colour(i);
+        match s.style {
+            Style::Line => {
+                let style = colour.stroke_width(2);
+                let mut runs = finite_runs(s.points);
+                // The first run (possibly empty) carries the legend entry.
+                let first = runs.next().unwrap_or(&[]);
+                let annotation = chart
+                    .draw_series(LineSeries::new(first.iter().copied(), style))
+                    .map_err(|e| draw_err(&e))?;
+                if !s.label.is_empty() {
+                    any_label = true;
+                    annotation
+                        .label(s.label)
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
+                }
+                for run in runs {
+                    chart
+                        .draw_series(LineSeries::new(run.iter().copied(), style))
+                        .map_err(|e| draw_err(&e))?;
+                }
+            }
+            Style::Points => {
+                let style = colour.filled();
+                let annotation = chart
+                    .draw_series(
+                        s.points
+                            .iter()
+                            .filter(|p| is_finite(p))
+                            .map(|&p| Circle::new(p, 3, style)),
+                    )
+                    .map_err(|e| draw_err(&e))?;
+                if !s.label.is_empty() {
+                    any_label = true;
+                    annotation
+                        .label(s.label)
+                        .legend(move |(x, y)| Circle::new((x + 12, y), 4, style));
+                }
+            }
+        }
+    }
+
+    if any_label {
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .label_font((FONT_FAMILY, 16))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| draw_err(&e))?;
+    }
+
+    root.present().map_err(|e| draw_err(&e))?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    /// A fresh path under the system temp directory.
+    fn temp_png(tag: &str) -> PathBuf {
+        static COUNTER: AtomicUsize = AtomicUsize::new(0);
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos());
+        std::env::temp_dir().join(format!(
+            "isph-plot-{tag}-{}-{n}-{nanos}.png",
+            std::process::id()
+        ))
+    }
+
+    /// Reads the PNG signature and the IHDR width/height of a file.
+    fn png_size(path: &Path) -> (u32, u32) {
+        let bytes = std::fs::read(path).expect("read PNG");
+        assert!(bytes.len() > 24, "file too short for a PNG");
+        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "PNG signature");
+        assert_eq!(&bytes[12..16], b"IHDR", "first chunk is IHDR");
+        let be = |b: &[u8]| u32::from_be_bytes([b[0], b[1], b[2], b[3]]);
+        (be(&bytes[16..20]), be(&bytes[20..24]))
+    }
+
+    #[test]
+    fn writes_png_with_line_and_points() {
+        let line: Vec<(f64, f64)> = (0..=200)
+            .map(|i| {
+                let t = f64::from(i) * 0.05;
+                (t, (-0.3 * t).exp() * (2.0 * t).cos())
+            })
+            .collect();
+        let mut dots: Vec<(f64, f64)> = (0..=20)
+            .map(|i| {
+                let t = f64::from(i) * 0.5;
+                (t, (-0.3 * t).exp() * (2.0 * t).cos() + 0.05)
+            })
+            .collect();
+        dots.push((f64::NAN, 1.0)); // ignored
+        dots.push((3.0, f64::INFINITY)); // ignored
+        let path = temp_png("chart");
+        line_chart(
+            &path,
+            "Damped oscillation",
+            "time t [s]",
+            "amplitude ρ [kg/m³]",
+            &[
+                Series {
+                    label: "analytic",
+                    points: &line,
+                    style: Style::Line,
+                },
+                Series {
+                    label: "SPH",
+                    points: &dots,
+                    style: Style::Points,
+                },
+            ],
+        )
+        .expect("chart written");
+        assert!(path.exists());
+        assert_eq!(png_size(&path), (WIDTH, HEIGHT));
+        assert_eq!((WIDTH, HEIGHT), (1000, 700));
+        std::fs::remove_file(&path).ok();
+    }
+
+    #[test]
+    fn degenerate_ranges_do_not_panic() {
+        let path = temp_png("degenerate");
+        // All x equal, and a single point (both ranges degenerate), plus a
+        // line broken by a NaN.
+        let same_x = [(2.0, 1.0), (2.0, 3.0), (2.0, f64::NAN), (2.0, 5.0)];
+        let single = [(0.0, 0.0)];
+        line_chart(
+            &path,
+            "degenerate",
+            "x",
+            "y",
+            &[
+                Series {
+                    label: "same x",
+                    points: &same_x,
+                    style: Style::Line,
+                },
+                Series {
+                    label: "",
+                    points: &single,
+                    style: Style::Points,
+                },
+            ],
+        )
+        .expect("chart written");
+        assert_eq!(png_size(&path), (WIDTH, HEIGHT));
+        std::fs::remove_file(&path).ok();
+    }
+
+    #[test]
+    fn no_finite_points_is_an_error() {
+        let path = temp_png("empty");
+        let bad = [(f64::NAN, 1.0), (0.0, f64::INFINITY)];
+        let err = line_chart(
+            &path,
+            "t",
+            "x",
+            "y",
+            &[Series {
+                label: "bad",
+                points: &bad,
+                style: Style::Line,
+            }],
+        )
+        .expect_err("no finite data");
+        assert!(matches!(err, PlotError::NoData { .. }));
+        assert!(err.to_string().contains(&*path.to_string_lossy()));
+        assert!(!path.exists());
+
+        let err = line_chart(&path, "t", "x", "y", &[]).expect_err("no series");
+        assert!(matches!(err, PlotError::NoData { .. }));
+    }
+
+    #[test]
+    fn unwritable_path_is_an_error() {
+        let path = std::env::temp_dir()
+            .join(format!("isph-plot-missing-dir-{}", std::process::id()))
+            .join("chart.png");
+        let err = line_chart(
+            &path,
+            "t",
+            "x",
+            "y",
+            &[Series {
+                label: "a",
+                points: &[(0.0, 0.0), (1.0, 1.0)],
+                style: Style::Line,
+            }],
+        )
+        .expect_err("missing directory");
+        assert!(matches!(err, PlotError::Draw { .. }), "{err}");
+        assert!(err.to_string().contains("chart.png"));
+    }
+
+    #[test]
+    fn padded_range_cases() {
+        let r = padded_range(0.0, 10.0);
+        assert!((r.start + 0.5).abs() < 1e-12 && (r.end - 10.5).abs() < 1e-12);
+        let r = padded_range(4.0, 4.0);
+        assert!((r.start - 3.8).abs() < 1e-12 && (r.end - 4.2).abs() < 1e-12);
+        assert_eq!(padded_range(0.0, 0.0), -0.5..0.5);
+        let r = padded_range(-f64::MAX, f64::MAX);
+        assert!(r.start.is_finite() && r.end.is_finite() && r.start < r.end);
+        let r = padded_range(f64::MAX, f64::MAX);
+        assert!(r.start.is_finite() && r.end.is_finite() && r.start < r.end);
+    }
+
+    #[test]
+    fn series_colours_are_distinct() {
+        let colours: Vec<_> = (0..30).map(|i| series_colour(i).rgb()).collect();
+        for (i, a) in colours.iter().enumerate() {
+            for b in &colours[i + 1..] {
+                assert_ne!(a, b);
+            }
+        }
+    }
+}

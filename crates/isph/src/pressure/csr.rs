@@ -1,0 +1,279 @@
+//! Compressed-sparse-row storage of the pressure Poisson matrix, and its parallel product.
+//!
+//! Row `i` of the matrix holds the entries `col[k]`, `val[k]` for
+//! `k ∈ row_ptr[i] .. row_ptr[i + 1]`; `row_ptr` has `n_rows + 1` entries and starts with `0`.
+//! Columns within a row need not be sorted, and a column may appear more than once: repeated
+//! entries add up (both in [`Csr::mul_vec`] and in [`Csr::diagonal`]), which lets the assembly
+//! push one entry per neighbour pair without merging them.
+//!
+//! The caller keeps one `Csr` for the whole run and refills it every step ([`Csr::clear`], then
+//! push onto `col`/`val` and close each row with [`Csr::finish_row`]), so that after the first
+//! few steps the three vectors have reached their working capacity and nothing reallocates.
+
+use rayon::prelude::*;
+
+/// Rows handed to one rayon task at least: below this the task overhead exceeds the work.
+/// (Only the work split depends on it, never the result: each row is summed by one task.)
+const MIN_ROWS_PER_TASK: usize = 512;
+
+/// A sparse matrix in compressed-sparse-row form (see the [module documentation](self)).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Csr {
+    /// Start of each row in `col`/`val`, plus one final entry equal to `nnz` (`n_rows + 1` entries).
+    pub row_ptr: Vec<usize>,
+    /// Column index of each stored entry.
+    pub col: Vec<u32>,
+    /// Value of each stored entry.
+    pub val: Vec<f64>,
+}
+
+impl Default for Csr {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Csr {
+    /// An empty matrix: zero rows, zero entries (`row_ptr == [0]`).
+    pub fn new() -> Self {
+        Self {
+            row_ptr: vec![0],
+            col: Vec::new(),
+            val: Vec::new(),
+        }
+    }
+
+    /// Empties the matrix to zero rows, keeping the capacity of the three vectors.
+    pub fn clear(&mut self) {
+        self.row_ptr.clear();
+        self.row_ptr.push(0);
+        self.col.clear();
+        self.val.clear();
+    }
+
+    /// Closes the row being filled: the entries pushed onto `col`/`val` since the previous call
+    /// (or since [`Csr::clear`]) become the next row.
+    pub fn finish_row(&mut self) {
+        debug_assert_eq!(self.col.len(), self.val.len());
+        self.row_ptr.push(self.col.len());
+    }
+
+    /// Number of rows.
+    pub fn n_rows(&self) -> usize {
+        self.row_ptr.len().saturating_sub(1)
+    }
+
+    /// Number of stored entries (repeated entries counted separately).
+    pub fn nnz(&self) -> usize {
+        self.row_ptr.last().copied().unwrap_or(0)
+    }
+
+    /// Column indices and values of row `i`.
+    ///
+    /// # Panics
+    /// If `i >= n_rows()`.
+    #[inline]
+    pub fn row(&self, i: usize) -> (&[u32], &[f64]) {
+        let (lo, hi) = (self.row_ptr[i], self.row_ptr[i + 1]);
+        (&self.col[lo..hi], &self.val[lo..hi])
+    }
+
+    /// The diagonal entry `a_ii`: the sum of the entries of row `i` in column `i`, `0` if none.
+    pub fn diagonal(&self, i: usize) -> f64 {
+        let (cols, vals) = self.row(i);
+        cols.iter()
+            .zip(vals)
+            .filter(|(&j, _)| j as usize == i)
+            .map(|(_, &a)| a)
+            .sum()
+    }
+
+    /// `Σ_k a_ik x_k` over the stored entries of row `i`, in storage order.
+    #[inline]
+    fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
+        let (cols, vals) = self.row(i);
+        cols.iter()
+            .zip(vals)
+            .fold(0.0, |acc, (&j, &a)| acc + a * x[j as usize])
+    }
+
+    /// Matrix–vector product `y = A x`.
+    ///
+    /// Parallel over the rows of `y`; every `y_i` is written by the one task that owns it and is
+    /// summed serially in storage order, so the result is bit-identical at any thread count.
+    /// Allocates nothing.
+    ///
+    /// # Panics
+    /// If `y.len() != n_rows()`, or a column index is out of range of `x`.
+    pub fn mul_vec(&self, x: &[f64], y: &mut [f64]) {
+        assert_eq!(y.len(), self.n_rows(), "Csr::mul_vec: y has the wrong length");
+        debug_assert_eq!(self.col.len(), self.nnz());
+        debug_assert_eq!(self.val.len(), self.nnz());
+        y.par_iter_mut()
+            .with_min_len(MIN_ROWS_PER_TASK)
+            .enumerate()
+            .for_each(|(i, yi)| *yi = self.row_dot(i, x));
+    }
+
+    /// Residual `r = b − A x`, in one parallel pass (same row ownership and summation order as
+    /// [`Csr::mul_vec`], hence equally deterministic). Allocates nothing.
+    ///
+    /// # Panics
+    /// If `b.len()` or `r.len()` differs from `n_rows()`, or a column index is out of range of `x`.
+    pub fn residual(&self, b: &[f64], x: &[f64], r: &mut [f64]) {
+        assert_eq!(r.len(), self.n_rows(), "Csr::residual: r has the wrong length");
+        assert_eq!(b.len(), self.n_rows(), "Csr::residual: b has the wrong length");
+        r.par_iter_mut()
+            .with_min_len(MIN_ROWS_PER_TASK)
+            .zip(b.par_iter())
+            .enumerate()
+            .for_each(|(i, (ri, &bi))| *ri = bi - self.row_dot(i, x));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Small deterministic generator (Knuth's MMIX LCG); top 53 bits give a uniform in [0, 1).
+    struct Lcg(u64);
+    impl Lcg {
+        fn next_u64(&mut self) -> u64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            self.0
+        }
+        fn uniform(&mut self) -> f64 {
+            (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+        }
+        fn below(&mut self, n: usize) -> usize {
+            ((self.next_u64() >> 33) % n as u64) as usize
+        }
+    }
+
+    /// Random `n × n` sparse matrix with 0..=max_per_row entries per row (so some rows are empty),
+    /// unsorted columns and occasional repeated columns.
+    fn random_csr(n: usize, max_per_row: usize, rng: &mut Lcg) -> Csr {
+        let mut a = Csr::new();
+        for _ in 0..n {
+            for _ in 0..rng.below(max_per_row + 1) {
+                a.col.push(rng.below(n) as u32);
+                a.val.push(2.0 * rng.uniform() - 1.0);
+            }
+            a.finish_row();
+        }
+        a
+    }
+
+    fn to_dense(a: &Csr, n: usize) -> Vec<Vec<f64>> {
+        let mut d = vec![vec![0.0; n]; n];
+        for (i, row) in d.iter_mut().enumerate() {
+            let (c, v) = a.row(i);
+            for (&j, &x) in c.iter().zip(v) {
+                row[j as usize] += x;
+            }
+        }
+        d
+    }
+
+    #[test]
+    fn empty_matrix() {
+        let a = Csr::new();
+        assert_eq!(a.n_rows(), 0);
+        assert_eq!(a.nnz(), 0);
+        let mut y: [f64; 0] = [];
+        a.mul_vec(&[], &mut y);
+        assert_eq!(Csr::default(), a);
+    }
+
+    #[test]
+    fn accessors_and_clear() {
+        // [[2, 0, 1], [0, 0, 0], [3, 4, 5]] with the (2, 2) entry split as 2 + 3.
+        let mut a = Csr::new();
+        a.col.extend([2, 0]);
+        a.val.extend([1.0, 2.0]);
+        a.finish_row();
+        a.finish_row();
+        a.col.extend([2, 0, 1, 2]);
+        a.val.extend([2.0, 3.0, 4.0, 3.0]);
+        a.finish_row();
+        assert_eq!(a.n_rows(), 3);
+        assert_eq!(a.nnz(), 6);
+        assert_eq!(a.row(0), (&[2u32, 0][..], &[1.0, 2.0][..]));
+        assert_eq!(a.row(1), (&[][..], &[][..]));
+        assert_eq!(a.diagonal(0), 2.0);
+        assert_eq!(a.diagonal(1), 0.0);
+        assert_eq!(a.diagonal(2), 5.0);
+        let mut y = [0.0; 3];
+        // Small integers: every product and sum is exact, so equality is exact.
+        a.mul_vec(&[1.0, 2.0, 3.0], &mut y);
+        assert_eq!(y, [5.0, 0.0, 26.0]);
+        let mut r = [0.0; 3];
+        a.residual(&[5.0, 1.0, 20.0], &[1.0, 2.0, 3.0], &mut r);
+        assert_eq!(r, [0.0, 1.0, -6.0]);
+
+        let cap = (a.row_ptr.capacity(), a.col.capacity(), a.val.capacity());
+        a.clear();
+        assert_eq!((a.n_rows(), a.nnz()), (0, 0));
+        assert_eq!(
+            cap,
+            (a.row_ptr.capacity(), a.col.capacity(), a.val.capacity())
+        );
+    }
+
+    #[test]
+    fn mul_vec_matches_dense_product() {
+        let mut rng = Lcg(0x5eed);
+        let n = 3000; // large enough that the product is split over several rayon tasks
+        let a = random_csr(n, 12, &mut rng);
+        let x: Vec<f64> = (0..n).map(|_| 2.0 * rng.uniform() - 1.0).collect();
+        let d = to_dense(&a, n);
+        let mut y = vec![f64::NAN; n];
+        a.mul_vec(&x, &mut y);
+        for i in 0..n {
+            let dense: f64 = d[i].iter().zip(&x).map(|(a, x)| a * x).sum();
+            // Both sides add the same m = nnz(row) products, in a different order (storage
+            // order here; column order, with repeated entries merged first, in the dense copy).
+            // Recursive summation of m terms errs by at most γ_m Σ|a_ik x_k|, γ_m ≈ m ε (Higham,
+            // Accuracy and Stability, §4.2); zero dense terms add exactly. Two sides: 2 m ε Σ|·|.
+            let abs_sum: f64 = d[i].iter().zip(&x).map(|(a, x)| (a * x).abs()).sum();
+            let (c, v) = a.row(i);
+            let abs_sum_csr: f64 = c
+                .iter()
+                .zip(v)
+                .map(|(&j, a)| (a * x[j as usize]).abs())
+                .sum();
+            let m = c.len() as f64;
+            let tol = 2.0 * m * f64::EPSILON * abs_sum.max(abs_sum_csr);
+            assert!(
+                (y[i] - dense).abs() <= tol,
+                "row {i}: csr {} vs dense {dense} (tol {tol})",
+                y[i]
+            );
+        }
+    }
+
+    #[test]
+    fn mul_vec_is_bit_identical_across_thread_counts() {
+        let mut rng = Lcg(42);
+        let n = 20_000;
+        let a = random_csr(n, 20, &mut rng);
+        let x: Vec<f64> = (0..n).map(|_| rng.uniform() - 0.5).collect();
+        let run = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| {
+                    let mut y = vec![0.0; n];
+                    a.mul_vec(&x, &mut y);
+                    y.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+                })
+        };
+        let one = run(1);
+        assert_eq!(one, run(2));
+        assert_eq!(one, run(4));
+    }
+}

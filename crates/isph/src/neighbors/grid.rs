@@ -1,0 +1,152 @@
+//! Uniform cell grid built by a counting sort of particles by cell.
+//!
+//! Written in-house rather than taken from a crate: in the project's measurements (2 cores,
+//! 250 k particles) a counting-sort cell list built and queried faster than kiddo, rstar and
+//! hoomd-spatial, it is O(N) in about a hundred lines, and its sort also yields the cell-order
+//! permutation used to re-order particles for locality. Cells are also the unit of the later
+//! domain decomposition (MPI halos), which no crate provides.
+
+use crate::math::{Real, Vector};
+use rayon::prelude::*;
+
+/// Particles binned into cubic cells of edge `cell_size` covering their bounding box.
+#[derive(Clone, Debug)]
+pub struct CellGrid<const D: usize> {
+    origin: [Real; D],
+    cell_size: Real,
+    dims: [usize; D],
+    /// `cell_start[c]..cell_start[c + 1]` indexes `sorted` for cell `c`.
+    cell_start: Vec<usize>,
+    /// Particle indices ordered by cell, then by index (stable counting sort).
+    sorted: Vec<u32>,
+    cell_of: Vec<usize>,
+    counts: Vec<usize>,
+}
+
+impl<const D: usize> Default for CellGrid<D> {
+    fn default() -> Self {
+        Self {
+            origin: [0.0; D],
+            cell_size: 1.0,
+            dims: [1; D],
+            cell_start: vec![0, 0],
+            sorted: Vec::new(),
+            cell_of: Vec::new(),
+            counts: Vec::new(),
+        }
+    }
+}
+
+impl<const D: usize> CellGrid<D> {
+    /// Bins `positions` into cells of edge `cell_size` [m] (at least the search radius).
+    pub fn build(&mut self, positions: &[Vector<D>], cell_size: Real) {
+        let (lo, hi) = bounding_box(positions);
+        self.cell_size = cell_size;
+        for c in 0..D {
+            self.origin[c] = lo[c] - 1e-9 * cell_size.max(1.0);
+            self.dims[c] = (((hi[c] - self.origin[c]) / cell_size).floor() as usize) + 1;
+        }
+        let n_cells: usize = self.dims.iter().product();
+        let (origin, dims) = (self.origin, self.dims);
+        self.cell_of.resize(positions.len(), 0);
+        self.cell_of
+            .par_iter_mut()
+            .zip(positions.par_iter())
+            .for_each(|(cell, p)| *cell = linear_index(&cell_coords(p, &origin, cell_size, &dims), &dims));
+        self.counts.clear();
+        self.counts.resize(n_cells, 0);
+        for &c in &self.cell_of {
+            self.counts[c] += 1;
+        }
+        crate::math::prefix_sum(&self.counts, &mut self.cell_start);
+        self.counts.copy_from_slice(&self.cell_start[..n_cells]);
+        self.sorted.resize(positions.len(), 0);
+        for (i, &c) in self.cell_of.iter().enumerate() {
+            self.sorted[self.counts[c]] = i as u32;
+            self.counts[c] += 1;
+        }
+    }
+
+    /// Particle indices in cell order (the order of the counting sort).
+    pub fn sorted(&self) -> &[u32] {
+        &self.sorted
+    }
+
+    /// Calls `f(j)` for every particle in the 3^D cells around `point` (a superset of those
+    /// within one cell size of it), in a fixed order.
+    pub fn for_each_candidate<F: FnMut(usize)>(&self, point: &Vector<D>, mut f: F) {
+        let base = cell_coords_signed(point, &self.origin, self.cell_size);
+        let n_offsets = 3usize.pow(D as u32);
+        'offsets: for k in 0..n_offsets {
+            let mut rem = k;
+            let mut cell = [0usize; D];
+            for c in 0..D {
+                let v = base[c] + (rem % 3) as i64 - 1;
+                rem /= 3;
+                if v < 0 || v >= self.dims[c] as i64 {
+                    continue 'offsets;
+                }
+                cell[c] = v as usize;
+            }
+            let idx = linear_index(&cell, &self.dims);
+            for &j in &self.sorted[self.cell_start[idx]..self.cell_start[idx + 1]] {
+                f(j as usize);
+            }
+        }
+    }
+}
+
+fn bounding_box<const D: usize>(positions: &[Vector<D>]) -> ([Real; D], [Real; D]) {
+    let init = || ([Real::INFINITY; D], [Real::NEG_INFINITY; D]);
+    let (lo, hi) = positions
+        .par_iter()
+        .fold(init, |(mut lo, mut hi), p| {
+            for c in 0..D {
+                lo[c] = lo[c].min(p[c]);
+                hi[c] = hi[c].max(p[c]);
+            }
+            (lo, hi)
+        })
+        .reduce(init, |(mut lo, mut hi), (l2, h2)| {
+            for c in 0..D {
+                lo[c] = lo[c].min(l2[c]);
+                hi[c] = hi[c].max(h2[c]);
+            }
+            (lo, hi)
+        });
+    if positions.is_empty() {
+        ([0.0; D], [0.0; D])
+    } else {
+        (lo, hi)
+    }
+}
+
+fn cell_coords_signed<const D: usize>(p: &Vector<D>, origin: &[Real; D], size: Real) -> [i64; D] {
+    let mut c = [0i64; D];
+    for k in 0..D {
+        c[k] = ((p[k] - origin[k]) / size).floor() as i64;
+    }
+    c
+}
+
+fn cell_coords<const D: usize>(
+    p: &Vector<D>,
+    origin: &[Real; D],
+    size: Real,
+    dims: &[usize; D],
+) -> [usize; D] {
+    let s = cell_coords_signed(p, origin, size);
+    let mut c = [0usize; D];
+    for k in 0..D {
+        c[k] = s[k].clamp(0, dims[k] as i64 - 1) as usize;
+    }
+    c
+}
+
+fn linear_index<const D: usize>(cell: &[usize; D], dims: &[usize; D]) -> usize {
+    let mut idx = 0;
+    for k in (0..D).rev() {
+        idx = idx * dims[k] + cell[k];
+    }
+    idx
+}

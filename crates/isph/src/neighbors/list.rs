@@ -1,0 +1,243 @@
+//! Compressed (CSR) neighbour list with cached pair geometry.
+
+use super::CellGrid;
+use crate::kernel::Kernel;
+use crate::math::{par_rows_mut, prefix_sum, Real, Vector};
+use rayon::prelude::*;
+use std::ops::Range;
+
+/// Geometry of one pair `(i, j)`, cached once per configuration (theory.md §1):
+/// `r_ij = r_i − r_j`, `W_ij`, and the factor `F_ij = (dW/dr)/r` so that `∇_i W_ij = F_ij r_ij`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PairGeometry<const D: usize> {
+    /// `r_ij = r_i − r_j` [m].
+    pub r_ij: Vector<D>,
+    /// Kernel value `W_ij` [m⁻ᴰ] (zero beyond the support `2h`, i.e. inside the skin).
+    pub w: Real,
+    /// `F_ij = W'(r_ij)/r_ij` [m⁻ᴰ⁻²]; `∇_i W_ij = F_ij r_ij`.
+    pub f: Real,
+}
+
+impl<const D: usize> PairGeometry<D> {
+    /// Kernel gradient `∇_i W_ij` [m⁻ᴰ⁻¹].
+    pub fn grad(&self) -> Vector<D> {
+        self.r_ij * self.f
+    }
+
+    /// Squared distance `r_ij²` [m²].
+    pub fn r2(&self) -> Real {
+        self.r_ij.norm_squared()
+    }
+}
+
+/// Neighbours `j ≠ i` within the search radius `2h + skin` of every particle `i`, in CSR form.
+///
+/// Rows are filled per particle (gather), in the fixed cell order of the grid, so the list is the
+/// same at any thread count. The pair geometry can be re-evaluated at other positions (`r*`,
+/// `r^{n+1}`) without a new search, as long as no particle moved more than half the skin.
+#[derive(Clone, Debug, Default)]
+pub struct NeighborList<const D: usize> {
+    offsets: Vec<usize>,
+    j: Vec<u32>,
+    geometry: Vec<PairGeometry<D>>,
+    counts: Vec<usize>,
+    grid: CellGrid<D>,
+    radius: Real,
+}
+
+impl<const D: usize> NeighborList<D> {
+    /// Searches all pairs within `radius` [m] at `positions` and evaluates their geometry there.
+    pub fn build(&mut self, kernel: &Kernel<D>, positions: &[Vector<D>], radius: Real) {
+        self.radius = radius;
+        self.grid.build(positions, radius);
+        let r2max = radius * radius;
+        let grid = &self.grid;
+        self.counts.resize(positions.len(), 0);
+        self.counts.par_iter_mut().enumerate().for_each(|(i, c)| {
+            let mut n = 0;
+            grid.for_each_candidate(&positions[i], |j| {
+                if j != i && (positions[i] - positions[j]).norm_squared() < r2max {
+                    n += 1;
+                }
+            });
+            *c = n;
+        });
+        prefix_sum(&self.counts, &mut self.offsets);
+        let nnz = *self.offsets.last().unwrap_or(&0);
+        self.j.resize(nnz, 0);
+        self.geometry.resize(
+            nnz,
+            PairGeometry {
+                r_ij: Vector::<D>::zeros(),
+                w: 0.0,
+                f: 0.0,
+            },
+        );
+        par_rows_mut(&self.offsets, &mut self.j, &mut self.geometry, &|i, js, geo| {
+            let mut k = 0;
+            grid.for_each_candidate(&positions[i], |j| {
+                let r_ij = positions[i] - positions[j];
+                if j != i && r_ij.norm_squared() < r2max {
+                    js[k] = j as u32;
+                    geo[k] = pair(kernel, r_ij);
+                    k += 1;
+                }
+            });
+        });
+    }
+
+    /// Re-evaluates `r_ij`, `W_ij`, `F_ij` of every cached pair at `positions`.
+    pub fn evaluate(&mut self, kernel: &Kernel<D>, positions: &[Vector<D>]) {
+        par_rows_mut(&self.offsets, &mut self.j, &mut self.geometry, &|i, js, geo| {
+            for (g, &j) in geo.iter_mut().zip(js.iter()) {
+                *g = pair(kernel, positions[i] - positions[j as usize]);
+            }
+        });
+    }
+
+    /// Search radius of the last build [m].
+    pub fn radius(&self) -> Real {
+        self.radius
+    }
+
+    /// Neighbour indices and pair geometry of particle `i`.
+    pub fn row(&self, i: usize) -> (&[u32], &[PairGeometry<D>]) {
+        let r = self.offsets[i]..self.offsets[i + 1];
+        (&self.j[r.clone()], &self.geometry[r])
+    }
+
+    /// Number of rows (particles).
+    pub fn len(&self) -> usize {
+        self.offsets.len().saturating_sub(1)
+    }
+
+    /// Whether the list has no rows.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Row offsets (CSR): row `i` is `offsets()[i]..offsets()[i + 1]`.
+    pub fn offsets(&self) -> &[usize] {
+        &self.offsets
+    }
+
+    /// Total number of stored pairs (both `(i, j)` and `(j, i)` are stored).
+    pub fn n_pairs(&self) -> usize {
+        self.j.len()
+    }
+
+    /// The cell grid of the last build (for point queries by probes).
+    pub fn grid(&self) -> &CellGrid<D> {
+        &self.grid
+    }
+
+    /// Writes into `order` the cell order of the particles in `range`, as indices local to the
+    /// range (the permutation for [`crate::particles::Particles::reorder_fluid`]).
+    pub fn cell_order(&self, range: Range<usize>, order: &mut Vec<u32>) {
+        order.clear();
+        order.extend(
+            self.grid
+                .sorted()
+                .iter()
+                .filter(|&&k| range.contains(&(k as usize)))
+                .map(|&k| k - range.start as u32),
+        );
+    }
+}
+
+fn pair<const D: usize>(kernel: &Kernel<D>, r_ij: Vector<D>) -> PairGeometry<D> {
+    let r = r_ij.norm();
+    PairGeometry {
+        r_ij,
+        w: kernel.value(r),
+        f: if r > 0.0 { kernel.derivative(r) / r } else { 0.0 },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Deterministic pseudo-random numbers in [0, 1) (64-bit LCG, Knuth's constants).
+    pub(crate) fn lcg(state: &mut u64) -> Real {
+        *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (*state >> 11) as Real / (1u64 << 53) as Real
+    }
+
+    fn brute_force<const D: usize>(positions: &[Vector<D>], radius: Real) -> Vec<Vec<u32>> {
+        (0..positions.len())
+            .map(|i| {
+                (0..positions.len())
+                    .filter(|&j| j != i && (positions[i] - positions[j]).norm() < radius)
+                    .map(|j| j as u32)
+                    .collect()
+            })
+            .collect()
+    }
+
+    fn check<const D: usize>(positions: &[Vector<D>], radius: Real) {
+        let kernel = Kernel::<D>::new(radius / 2.0);
+        let mut list = NeighborList::<D>::default();
+        list.build(&kernel, positions, radius);
+        let expected = brute_force(positions, radius);
+        for (i, exp) in expected.iter().enumerate() {
+            let (js, geo) = list.row(i);
+            let mut got = js.to_vec();
+            got.sort_unstable();
+            assert_eq!(&got, exp, "row {i}");
+            for (g, &j) in geo.iter().zip(js) {
+                let r_ij = positions[i] - positions[j as usize];
+                assert_eq!(g.r_ij, r_ij);
+                assert_eq!(g.w, kernel.value(r_ij.norm()));
+            }
+        }
+    }
+
+    fn random_positions<const D: usize>(n: usize, extent: Real, seed: u64) -> Vec<Vector<D>> {
+        let mut s = seed;
+        (0..n)
+            .map(|_| Vector::<D>::from_fn(|_, _| extent * lcg(&mut s)))
+            .collect()
+    }
+
+    #[test]
+    fn list_equals_brute_force_in_2d_and_3d() {
+        check(&random_positions::<2>(600, 1.0, 7), 0.09);
+        check(&random_positions::<3>(500, 1.0, 11), 0.2);
+    }
+
+    #[test]
+    fn list_equals_brute_force_after_reordering() {
+        let mut positions = random_positions::<2>(700, 1.0, 3);
+        let kernel = Kernel::<2>::new(0.04);
+        let mut list = NeighborList::<2>::default();
+        list.build(&kernel, &positions, 0.08);
+        let mut order = Vec::new();
+        list.cell_order(0..positions.len(), &mut order);
+        let mut seen = order.clone();
+        seen.sort_unstable();
+        assert_eq!(seen, (0..700).collect::<Vec<u32>>(), "cell order is a permutation");
+        positions = order.iter().map(|&k| positions[k as usize]).collect();
+        check(&positions, 0.08);
+    }
+
+    #[test]
+    fn evaluate_matches_a_fresh_build_at_moved_positions() {
+        let positions = random_positions::<2>(400, 1.0, 5);
+        let kernel = Kernel::<2>::new(0.05);
+        let mut list = NeighborList::<2>::default();
+        list.build(&kernel, &positions, 0.12);
+        let mut s = 99;
+        let moved: Vec<Vector<2>> = positions
+            .iter()
+            .map(|p| p + Vector::<2>::from_fn(|_, _| 0.005 * (lcg(&mut s) - 0.5)))
+            .collect();
+        list.evaluate(&kernel, &moved);
+        for i in 0..moved.len() {
+            let (js, geo) = list.row(i);
+            for (g, &j) in geo.iter().zip(js) {
+                assert_eq!(g.r_ij, moved[i] - moved[j as usize]);
+            }
+        }
+    }
+}

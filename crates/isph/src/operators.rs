@@ -1,0 +1,372 @@
+//! Discrete SPH operators (docs/theory.md §3). Every operator gathers over the neighbour list:
+//! particle `i` reads its neighbours and writes only its own output, in parallel.
+//!
+//! Each operator fills `out[k]` for particle `rows.start + k`.
+
+use crate::kernel::Kernel;
+use crate::math::{det_inverse, Matrix, Real, Vector};
+use crate::neighbors::{NeighborList, PairGeometry};
+use rayon::prelude::*;
+use std::ops::Range;
+
+/// The density `ρ_i` used inside the operators (method.md §5, "density in S7 and §4.4").
+#[derive(Clone, Copy, Debug)]
+pub enum DensityField<'a> {
+    /// The rest density `ρ0` for every particle [kg m⁻³].
+    Rest(Real),
+    /// The summation density `ρ*` of each particle [kg m⁻³].
+    Predicted(&'a [Real]),
+}
+
+impl DensityField<'_> {
+    /// Density of particle `i` [kg m⁻³].
+    #[inline]
+    pub fn at(&self, i: usize) -> Real {
+        match self {
+            DensityField::Rest(rho) => *rho,
+            DensityField::Predicted(rho) => rho[i],
+        }
+    }
+}
+
+/// Summation density (theory.md eq. 3.1): `ρ_i = m (W(0) + Σ_{j≠i} W_ij)` [kg m⁻³].
+pub fn density_summation<const D: usize>(
+    list: &NeighborList<D>,
+    kernel: &Kernel<D>,
+    mass: Real,
+    rows: Range<usize>,
+    out: &mut [Real],
+) {
+    let w0 = kernel.value(0.0);
+    out.par_iter_mut().enumerate().for_each(|(k, rho)| {
+        let (_, geo) = list.row(rows.start + k);
+        *rho = mass * (w0 + geo.iter().map(|g| g.w).sum::<Real>());
+    });
+}
+
+/// Velocity divergence, Monaghan (1994) (theory.md eq. 3.2):
+/// `(∇·u)_i = −(1/ρ_i) Σ_j m_j u_ij · ∇_i W_ij` [s⁻¹]. Boundary particles carry `u = U`.
+pub fn divergence<const D: usize>(
+    list: &NeighborList<D>,
+    mass: Real,
+    density: DensityField<'_>,
+    velocity: &[Vector<D>],
+    rows: Range<usize>,
+    out: &mut [Real],
+) {
+    out.par_iter_mut().enumerate().for_each(|(k, div)| {
+        let i = rows.start + k;
+        let (js, geo) = list.row(i);
+        let s: Real = js
+            .iter()
+            .zip(geo)
+            .map(|(&j, g)| (velocity[i] - velocity[j as usize]).dot(&g.grad()))
+            .sum();
+        *div = -mass * s / density.at(i);
+    });
+}
+
+/// Laminar viscous term, Cleary & Monaghan (1999) (theory.md eq. 3.3):
+/// `(ν∇²u)_i = Σ_j 2(D+2) m_j (ν_i+ν_j)/(ρ_i+ρ_j) · (u_ij·r_ij)/(r_ij²+η²) · ∇_i W_ij` [m s⁻²],
+/// with one kinematic viscosity `ν` [m² s⁻¹] and `η = 0.1 h`. Boundary particles carry `u = U`
+/// (no-slip).
+pub fn viscous<const D: usize>(
+    list: &NeighborList<D>,
+    kernel: &Kernel<D>,
+    mass: Real,
+    density: DensityField<'_>,
+    nu: Real,
+    velocity: &[Vector<D>],
+    rows: Range<usize>,
+    out: &mut [Vector<D>],
+) {
+    let eta2 = (0.1 * kernel.smoothing_length()).powi(2);
+    let factor = 2.0 * (D as Real + 2.0) * mass * 2.0 * nu;
+    out.par_iter_mut().enumerate().for_each(|(k, acc)| {
+        let i = rows.start + k;
+        let (js, geo) = list.row(i);
+        let mut a = Vector::<D>::zeros();
+        for (&j, g) in js.iter().zip(geo) {
+            let j = j as usize;
+            let u_ij = velocity[i] - velocity[j];
+            let s = u_ij.dot(&g.r_ij) / ((density.at(i) + density.at(j)) * (g.r2() + eta2));
+            a += g.grad() * s;
+        }
+        *acc = a * factor;
+    });
+}
+
+/// PPE Laplacian coefficient of a pair, Shao & Lo (2003) / Cleary & Monaghan (1999)
+/// (theory.md eq. 3.4): `[∇·(∇P/ρ)]_i = Σ_j a_ij (P_j − P_i)` with
+/// `a_ij = −8 m_j (r_ij·∇_i W_ij) / ((ρ_i+ρ_j)² (r_ij²+η²)) ≥ 0` [m⁻² kg⁻¹ m³].
+#[inline]
+pub fn laplacian_coefficient<const D: usize>(
+    g: &PairGeometry<D>,
+    mass: Real,
+    rho_i: Real,
+    rho_j: Real,
+    eta2: Real,
+) -> Real {
+    let r2 = g.r2();
+    let s = rho_i + rho_j;
+    -8.0 * mass * g.f * r2 / (s * s * (r2 + eta2))
+}
+
+/// Inverse of the moment matrix of the Ma (2008) first-order-consistent gradient
+/// (theory.md eq. 3.5), over the neighbours `j` of a row for which `include(j)` holds:
+/// `M_i = Σ_j W_ij e_ij ⊗ e_ij / |e_ij|²`, `e_ij = r_j − r_i`.
+///
+/// Returns `None` when the guard fires, `det M_i < ε_M (tr M_i / D)^D` (near-singular:
+/// collinear or too few neighbours), so the caller falls back to the standard SPH form.
+pub fn moment_inverse<const D: usize, I: Fn(usize) -> bool>(
+    js: &[u32],
+    geo: &[PairGeometry<D>],
+    include: I,
+    epsilon: Real,
+) -> Option<Matrix<D>> {
+    let mut m = Matrix::<D>::zeros();
+    for (&j, g) in js.iter().zip(geo) {
+        let r2 = g.r2();
+        if g.w > 0.0 && r2 > 0.0 && include(j as usize) {
+            m += g.r_ij * g.r_ij.transpose() * (g.w / r2);
+        }
+    }
+    let trace = m.trace();
+    let (det, inverse) = det_inverse(&m);
+    if trace <= 0.0 || det < epsilon * (trace / D as Real).powi(D as i32) {
+        return None;
+    }
+    inverse
+}
+
+/// The vector `B_ij = W_ij e_ij / |e_ij|²` of the Ma (2008) gradient, `e_ij = r_j − r_i = −r_ij`
+/// [m⁻ᴰ⁻¹].
+#[inline]
+pub fn ma_weight<const D: usize>(g: &PairGeometry<D>) -> Vector<D> {
+    let r2 = g.r2();
+    if r2 > 0.0 {
+        g.r_ij * (-g.w / r2)
+    } else {
+        Vector::<D>::zeros()
+    }
+}
+
+/// How a pressure gradient is discretised (the `gradient` key of the case).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Gradient {
+    /// Ma (2008) first-order-consistent form, `M_i⁻¹ Σ_j B_ij (P_j − P_i)`, with the
+    /// near-singular guard `ε_M` falling back to [`Gradient::StandardSph`] per particle.
+    CorrectedMa2008 {
+        /// Guard threshold `ε_M` [-] (method.md §4.2).
+        epsilon: Real,
+    },
+    /// Standard SPH difference form `Σ_j V_j (P_j − P_i) ∇_i W_ij`.
+    StandardSph,
+}
+
+/// Gradient of a scalar field `φ` over all neighbours (theory.md eq. 3.5–3.6), written to
+/// `out[k]` for particle `rows.start + k`. Returns how many rows used the standard-SPH fallback.
+/// `volume(j)` is `V_j = m_j/ρ_j` [m^D] for the fallback.
+pub fn gradient<const D: usize, V: Fn(usize) -> Real + Sync>(
+    method: Gradient,
+    list: &NeighborList<D>,
+    phi: &[Real],
+    volume: V,
+    rows: Range<usize>,
+    out: &mut [Vector<D>],
+) -> usize {
+    out.par_iter_mut()
+        .enumerate()
+        .map(|(k, grad)| {
+            let i = rows.start + k;
+            let (js, geo) = list.row(i);
+            let minv = match method {
+                Gradient::CorrectedMa2008 { epsilon } => moment_inverse(js, geo, |_| true, epsilon),
+                Gradient::StandardSph => None,
+            };
+            let mut s = Vector::<D>::zeros();
+            match minv {
+                Some(minv) => {
+                    for (&j, g) in js.iter().zip(geo) {
+                        s += ma_weight(g) * (phi[j as usize] - phi[i]);
+                    }
+                    *grad = minv * s;
+                }
+                None => {
+                    for (&j, g) in js.iter().zip(geo) {
+                        let j = j as usize;
+                        s += g.grad() * (volume(j) * (phi[j] - phi[i]));
+                    }
+                    *grad = s;
+                }
+            }
+            usize::from(minv.is_none() && matches!(method, Gradient::CorrectedMa2008 { .. }))
+        })
+        .sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lcg(state: &mut u64) -> Real {
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*state >> 11) as Real / (1u64 << 53) as Real
+    }
+
+    /// Square/cubic lattice of `n^D` points, spacing 1, optionally jittered by ±`jitter`/2,
+    /// keeping only points with last coordinate ≤ `top` (a flat free surface when `top` is
+    /// inside the block).
+    fn lattice<const D: usize>(n: usize, jitter: Real, top: Real, seed: u64) -> Vec<Vector<D>> {
+        let mut s = seed;
+        let mut out = Vec::new();
+        for idx in 0..n.pow(D as u32) {
+            let mut rem = idx;
+            let mut p = Vector::<D>::zeros();
+            for c in 0..D {
+                p[c] = (rem % n) as Real - (n / 2) as Real;
+                rem /= n;
+            }
+            if p[D - 1] <= top {
+                for c in 0..D {
+                    p[c] += jitter * (lcg(&mut s) - 0.5);
+                }
+                out.push(p);
+            }
+        }
+        out
+    }
+
+    fn nearest<const D: usize>(pos: &[Vector<D>], target: Vector<D>) -> usize {
+        (0..pos.len())
+            .min_by(|&a, &b| {
+                (pos[a] - target)
+                    .norm()
+                    .partial_cmp(&(pos[b] - target).norm())
+                    .unwrap()
+            })
+            .unwrap()
+    }
+
+    fn corrected_gradient_of_linear_field<const D: usize>(top: Real, probe: Vector<D>) {
+        let pos = lattice::<D>(9, 0.3, top, 17);
+        let kernel = Kernel::<D>::new(1.3);
+        let mut list = NeighborList::<D>::default();
+        list.build(&kernel, &pos, kernel.support());
+        let slope = Vector::<D>::from_fn(|c, _| 1.5 - 2.0 * c as Real);
+        let phi: Vec<Real> = pos.iter().map(|p| 4.0 + slope.dot(p)).collect();
+        let i = nearest(&pos, probe);
+        let mut out = [Vector::<D>::zeros()];
+        let fallbacks = gradient(
+            Gradient::CorrectedMa2008 { epsilon: 1e-2 },
+            &list,
+            &phi,
+            |_| 1.0,
+            i..i + 1,
+            &mut out,
+        );
+        assert_eq!(fallbacks, 0);
+        // Exact for linear fields by construction (M⁻¹ Σ B e^T = I); only rounding remains.
+        let err = (out[0] - slope).norm() / slope.norm();
+        assert!(err < 1e-10, "relative error {err:e}");
+    }
+
+    #[test]
+    fn corrected_gradient_is_exact_for_linear_fields() {
+        // Interior of a perturbed lattice, then a particle on a truncated (free-surface) row.
+        corrected_gradient_of_linear_field::<2>(10.0, Vector::<2>::zeros());
+        corrected_gradient_of_linear_field::<2>(0.0, Vector::<2>::zeros());
+        corrected_gradient_of_linear_field::<3>(10.0, Vector::<3>::zeros());
+        corrected_gradient_of_linear_field::<3>(0.0, Vector::<3>::zeros());
+    }
+
+    #[test]
+    fn standard_gradient_is_not_exact_at_a_free_surface() {
+        // Guards the previous test: the uncorrected form is visibly wrong with truncated support.
+        let pos = lattice::<2>(9, 0.0, 0.0, 1);
+        let kernel = Kernel::<2>::new(1.3);
+        let mut list = NeighborList::<2>::default();
+        list.build(&kernel, &pos, kernel.support());
+        let phi: Vec<Real> = pos.iter().map(|p| p[1]).collect();
+        let i = nearest(&pos, Vector::<2>::zeros());
+        let mut out = [Vector::<2>::zeros()];
+        gradient(Gradient::StandardSph, &list, &phi, |_| 1.0, i..i + 1, &mut out);
+        assert!((out[0][1] - 1.0).abs() > 0.1, "got {}", out[0][1]);
+    }
+
+    /// `∇²φ` of φ = x² + y² (exact 4) at the centre of a square lattice with h = ratio·Δx.
+    fn laplacian_of_quadratic(ratio: Real) -> Real {
+        let pos = lattice::<2>(17, 0.0, 100.0, 1);
+        let kernel = Kernel::<2>::new(ratio);
+        let mut list = NeighborList::<2>::default();
+        list.build(&kernel, &pos, kernel.support());
+        let i = nearest(&pos, Vector::<2>::zeros());
+        let (rho0, mass) = (1000.0, 1000.0);
+        let eta2 = (0.1 * ratio).powi(2);
+        let phi = |p: &Vector<2>| p.norm_squared();
+        let (js, geo) = list.row(i);
+        rho0 * js
+            .iter()
+            .zip(geo)
+            .map(|(&j, g)| {
+                laplacian_coefficient(g, mass, rho0, rho0, eta2) * (phi(&pos[j as usize]) - phi(&pos[i]))
+            })
+            .sum::<Real>()
+    }
+
+    #[test]
+    fn ppe_laplacian_converges_for_a_quadratic_field() {
+        let errors: Vec<Real> = [1.2, 1.6, 2.0, 3.0]
+            .iter()
+            .map(|&r| (laplacian_of_quadratic(r) - 4.0).abs() / 4.0)
+            .collect();
+        // method.md §4.4 documents ∇²(x²) = 1.96 at h = 1.2Δx: a 2 % lattice error.
+        assert!(errors[0] < 0.03, "errors {errors:?}");
+        // The error must fall as the support holds more particles; what remains at large h/Δx
+        // is the η² = 0.01 h² regularisation, about 1 %.
+        for w in errors.windows(2) {
+            assert!(w[1] <= w[0] + 1e-12, "not decreasing: {errors:?}");
+        }
+        assert!(errors[3] < 0.015, "errors {errors:?}");
+    }
+
+    /// x-component of ν∇²u for u = (y², 0) (exact 2ν) at h = ratio·Δx.
+    fn viscous_of_shear(ratio: Real) -> Real {
+        let pos = lattice::<2>(17, 0.0, 100.0, 1);
+        let kernel = Kernel::<2>::new(ratio);
+        let mut list = NeighborList::<2>::default();
+        list.build(&kernel, &pos, kernel.support());
+        let i = nearest(&pos, Vector::<2>::zeros());
+        let vel: Vec<Vector<2>> = pos.iter().map(|p| Vector::<2>::new(p[1] * p[1], 0.0)).collect();
+        let mut out = [Vector::<2>::zeros()];
+        viscous(&list, &kernel, 1.0, DensityField::Rest(1.0), 1.0, &vel, i..i + 1, &mut out);
+        out[0][0]
+    }
+
+    #[test]
+    fn viscous_term_converges_with_smoothing_ratio() {
+        // method.md §4.3: 1.58 at h = 1.2Δx (lattice anisotropy), 1.97 at h = 3Δx; exact 2.
+        let coarse = viscous_of_shear(1.2);
+        let fine = viscous_of_shear(3.0);
+        assert!((coarse - 1.58).abs() < 0.02, "h = 1.2 Δx: {coarse}");
+        assert!((fine - 2.0).abs() < 0.05, "h = 3 Δx: {fine}");
+    }
+
+    #[test]
+    fn divergence_of_a_linear_field_in_the_interior() {
+        // Monaghan's form is exact for linear u on a symmetric lattice interior: ∇·u = 3 here.
+        let pos = lattice::<2>(13, 0.0, 100.0, 1);
+        let kernel = Kernel::<2>::new(1.3);
+        let mut list = NeighborList::<2>::default();
+        list.build(&kernel, &pos, kernel.support());
+        let vel: Vec<Vector<2>> = pos.iter().map(|p| Vector::<2>::new(2.0 * p[0], p[1])).collect();
+        let i = nearest(&pos, Vector::<2>::zeros());
+        let mut out = [0.0];
+        divergence(&list, 1.0, DensityField::Rest(1.0), &vel, i..i + 1, &mut out);
+        // Σ_j V_j r_ij ⊗ ∇W_ij = −I only up to the lattice-sum error of the first moment, which
+        // is 1.05 % at h = 1.3 Δx on a square lattice (measured here: 3.0316); 2 % bounds it.
+        assert!((out[0] - 3.0).abs() < 0.06, "{}", out[0]);
+    }
+}

@@ -1,0 +1,193 @@
+//! The particle store: one struct of arrays for fluid, wall and dummy particles.
+//!
+//! All kinds share one index space because the PPE couples them in one linear system. The layout
+//! is contiguous by kind, boundary first: `[walls | dummies | fluid]`. Only the fluid range is
+//! ever re-ordered (by cell, for memory locality); `id` keeps each particle's stable identity.
+
+use crate::math::{Real, Vector};
+use std::ops::Range;
+
+/// What a particle is (method.md §1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ParticleKind {
+    /// Fluid particle: carries the flow, PPE unknown unless on the free surface.
+    Fluid,
+    /// Wall particle on the solid boundary: PPE unknown with the Neumann wall condition.
+    Wall,
+    /// Dummy particle behind the wall: completes the kernel support; its pressure is the
+    /// hydrostatic extrapolation from its wall partner.
+    Dummy,
+}
+
+impl ParticleKind {
+    /// Integer code written to output files (0 fluid, 1 wall, 2 dummy).
+    pub fn code(self) -> i32 {
+        match self {
+            ParticleKind::Fluid => 0,
+            ParticleKind::Wall => 1,
+            ParticleKind::Dummy => 2,
+        }
+    }
+}
+
+/// Marker stored in [`Particles::wall_partner`] for particles that have no wall partner.
+pub const NO_PARTNER: u32 = u32::MAX;
+
+/// Struct-of-arrays particle store in `D` dimensions.
+#[derive(Clone, Debug)]
+pub struct Particles<const D: usize> {
+    /// Particle mass `m = ρ0 Δx^D` [kg m^(3−D)], equal for every kind.
+    pub mass: Real,
+    /// Stable particle identity (index at creation), kept through re-ordering.
+    pub id: Vec<u64>,
+    /// Position `r^n` [m].
+    pub position: Vec<Vector<D>>,
+    /// Velocity `u^n` [m s⁻¹]; for boundary particles the solid velocity `U`.
+    pub velocity: Vec<Vector<D>>,
+    /// Predicted position `r*` [m] (boundary: position at `t^{n+1}`).
+    pub position_star: Vec<Vector<D>>,
+    /// Predicted velocity `u*` [m s⁻¹].
+    pub velocity_star: Vec<Vector<D>>,
+    /// Solid acceleration `U̇` at boundary particles [m s⁻²] (zero for fluid).
+    pub acceleration: Vec<Vector<D>>,
+    /// Unit wall normal pointing into the fluid (wall particles; zero otherwise) [-].
+    pub normal: Vec<Vector<D>>,
+    /// For a dummy particle, the index of the wall particle on its normal line; otherwise [`NO_PARTNER`].
+    pub wall_partner: Vec<u32>,
+    /// Pressure `P` [Pa].
+    pub pressure: Vec<Real>,
+    /// Summation density at the predicted positions `ρ*` [kg m⁻³].
+    pub density: Vec<Real>,
+    /// Free-surface flag (fluid only), set every step (method.md §7).
+    pub free_surface: Vec<bool>,
+    n_wall: usize,
+    n_dummy: usize,
+}
+
+/// One particle to add to a [`Particles`] store.
+#[derive(Clone, Copy, Debug)]
+pub struct NewParticle<const D: usize> {
+    /// Kind of particle.
+    pub kind: ParticleKind,
+    /// Position [m].
+    pub position: Vector<D>,
+    /// Velocity [m s⁻¹].
+    pub velocity: Vector<D>,
+    /// Wall normal into the fluid (walls only) [-].
+    pub normal: Vector<D>,
+    /// Index (within the wall list passed to [`Particles::new`]) of the dummy's wall partner.
+    pub wall_partner: u32,
+}
+
+impl<const D: usize> Particles<D> {
+    /// Builds the store from walls, dummies and fluid, in that order. Dummy `wall_partner`
+    /// values index the `walls` slice, which is placed first, so they stay valid.
+    pub fn new(
+        mass: Real,
+        walls: &[NewParticle<D>],
+        dummies: &[NewParticle<D>],
+        fluid: &[NewParticle<D>],
+    ) -> Self {
+        let all: Vec<&NewParticle<D>> = walls.iter().chain(dummies).chain(fluid).collect();
+        let n = all.len();
+        let zeros = vec![Vector::<D>::zeros(); n];
+        Self {
+            mass,
+            id: (0..n as u64).collect(),
+            position: all.iter().map(|p| p.position).collect(),
+            velocity: all.iter().map(|p| p.velocity).collect(),
+            position_star: all.iter().map(|p| p.position).collect(),
+            velocity_star: all.iter().map(|p| p.velocity).collect(),
+            acceleration: zeros.clone(),
+            normal: all.iter().map(|p| p.normal).collect(),
+            wall_partner: all
+                .iter()
+                .map(|p| match p.kind {
+                    ParticleKind::Dummy => p.wall_partner,
+                    _ => NO_PARTNER,
+                })
+                .collect(),
+            pressure: vec![0.0; n],
+            density: vec![0.0; n],
+            free_surface: vec![false; n],
+            n_wall: walls.len(),
+            n_dummy: dummies.len(),
+        }
+    }
+
+    /// Total number of particles.
+    pub fn len(&self) -> usize {
+        self.position.len()
+    }
+
+    /// Whether the store is empty.
+    pub fn is_empty(&self) -> bool {
+        self.position.is_empty()
+    }
+
+    /// Index range of wall particles.
+    pub fn walls(&self) -> Range<usize> {
+        0..self.n_wall
+    }
+
+    /// Index range of dummy particles.
+    pub fn dummies(&self) -> Range<usize> {
+        self.n_wall..self.n_wall + self.n_dummy
+    }
+
+    /// Index range of boundary (wall and dummy) particles.
+    pub fn boundary(&self) -> Range<usize> {
+        0..self.n_wall + self.n_dummy
+    }
+
+    /// Index range of fluid particles.
+    pub fn fluid(&self) -> Range<usize> {
+        self.n_wall + self.n_dummy..self.len()
+    }
+
+    /// Kind of particle `i`.
+    pub fn kind(&self, i: usize) -> ParticleKind {
+        if i < self.n_wall {
+            ParticleKind::Wall
+        } else if i < self.n_wall + self.n_dummy {
+            ParticleKind::Dummy
+        } else {
+            ParticleKind::Fluid
+        }
+    }
+
+    /// Number of fluid particles flagged as free surface.
+    pub fn n_free_surface(&self) -> usize {
+        self.free_surface[self.fluid()].iter().filter(|&&s| s).count()
+    }
+
+    /// Re-orders the fluid range: the fluid particle now at fluid-local index `k` moves from
+    /// fluid-local index `order[k]`. `scratch` is reused between calls (no allocation once warm).
+    pub fn reorder_fluid(&mut self, order: &[u32], scratch: &mut ReorderScratch<D>) {
+        let f = self.fluid();
+        debug_assert_eq!(order.len(), f.len());
+        permute(&mut self.position[f.clone()], order, &mut scratch.vectors);
+        permute(&mut self.velocity[f.clone()], order, &mut scratch.vectors);
+        permute(&mut self.position_star[f.clone()], order, &mut scratch.vectors);
+        permute(&mut self.velocity_star[f.clone()], order, &mut scratch.vectors);
+        permute(&mut self.pressure[f.clone()], order, &mut scratch.reals);
+        permute(&mut self.density[f.clone()], order, &mut scratch.reals);
+        permute(&mut self.free_surface[f.clone()], order, &mut scratch.flags);
+        permute(&mut self.id[f], order, &mut scratch.ids);
+    }
+}
+
+/// Reusable buffers for [`Particles::reorder_fluid`].
+#[derive(Clone, Debug, Default)]
+pub struct ReorderScratch<const D: usize> {
+    vectors: Vec<Vector<D>>,
+    reals: Vec<Real>,
+    flags: Vec<bool>,
+    ids: Vec<u64>,
+}
+
+fn permute<T: Copy>(values: &mut [T], order: &[u32], tmp: &mut Vec<T>) {
+    tmp.clear();
+    tmp.extend(order.iter().map(|&k| values[k as usize]));
+    values.copy_from_slice(tmp);
+}
