@@ -52,32 +52,38 @@ where
     (0..n).into_par_iter().map(f).reduce(|| 0.0, Real::max)
 }
 
-/// Runs `f(row, a_row, b_row)` in parallel over the rows of two arrays laid out in compressed-row
-/// form (`offsets[r]..offsets[r + 1]` is row `r`), handing each row its own disjoint mutable
-/// slices. Rows are split recursively with `rayon::join`, so nothing is allocated and each row is
-/// written by exactly one task (gather, never scatter).
-pub fn par_rows_mut<A, B, F>(offsets: &[usize], a: &mut [A], b: &mut [B], f: &F)
+/// Runs `f(row, a_row, b_row, per_row)` in parallel over the rows of two arrays laid out in
+/// compressed-row form (`offsets[r]..offsets[r + 1]` is row `r`), handing each row its own
+/// disjoint mutable slices and its own element of `per_row`. Rows are split recursively with
+/// `rayon::join`, so nothing is allocated and each row is written by exactly one task (gather,
+/// never scatter).
+pub fn par_rows_mut<A, B, C, F>(offsets: &[usize], a: &mut [A], b: &mut [B], per_row: &mut [C], f: &F)
 where
     A: Send,
     B: Send,
-    F: Fn(usize, &mut [A], &mut [B]) + Sync,
+    C: Send,
+    F: Fn(usize, &mut [A], &mut [B], &mut C) + Sync,
 {
-    fn split<A: Send, B: Send, F: Fn(usize, &mut [A], &mut [B]) + Sync>(
+    struct Rows<'s, A, B, C> {
+        a: &'s mut [A],
+        b: &'s mut [B],
+        c: &'s mut [C],
+    }
+    fn split<A: Send, B: Send, C: Send, F: Fn(usize, &mut [A], &mut [B], &mut C) + Sync>(
         offsets: &[usize],
         lo: usize,
         hi: usize,
-        a: &mut [A],
-        b: &mut [B],
+        rows: Rows<'_, A, B, C>,
         f: &F,
     ) {
-        const SERIAL_ROWS: usize = 512;
+        const SERIAL_ROWS: usize = 256;
         if hi - lo <= SERIAL_ROWS {
-            let (mut a, mut b) = (a, b);
-            for r in lo..hi {
+            let (mut a, mut b) = (rows.a, rows.b);
+            for (r, c) in (lo..hi).zip(rows.c.iter_mut()) {
                 let len = offsets[r + 1] - offsets[r];
                 let (ra, rest_a) = a.split_at_mut(len);
                 let (rb, rest_b) = b.split_at_mut(len);
-                f(r, ra, rb);
+                f(r, ra, rb, c);
                 a = rest_a;
                 b = rest_b;
             }
@@ -85,11 +91,12 @@ where
         }
         let mid = lo + (hi - lo) / 2;
         let cut = offsets[mid] - offsets[lo];
-        let (a_lo, a_hi) = a.split_at_mut(cut);
-        let (b_lo, b_hi) = b.split_at_mut(cut);
+        let (a_lo, a_hi) = rows.a.split_at_mut(cut);
+        let (b_lo, b_hi) = rows.b.split_at_mut(cut);
+        let (c_lo, c_hi) = rows.c.split_at_mut(mid - lo);
         rayon::join(
-            || split(offsets, lo, mid, a_lo, b_lo, f),
-            || split(offsets, mid, hi, a_hi, b_hi, f),
+            || split(offsets, lo, mid, Rows { a: a_lo, b: b_lo, c: c_lo }, f),
+            || split(offsets, mid, hi, Rows { a: a_hi, b: b_hi, c: c_hi }, f),
         );
     }
     let n_rows = offsets.len().saturating_sub(1);
@@ -97,7 +104,12 @@ where
         return;
     }
     let len = offsets[n_rows] - offsets[0];
-    split(offsets, 0, n_rows, &mut a[..len], &mut b[..len], f);
+    let rows = Rows {
+        a: &mut a[..len],
+        b: &mut b[..len],
+        c: &mut per_row[..n_rows],
+    };
+    split(offsets, 0, n_rows, rows, f);
 }
 
 /// Serial exclusive prefix sum: `offsets[0] = 0`, `offsets[r + 1] = offsets[r] + counts[r]`.

@@ -152,23 +152,24 @@ pub fn ma_weight<const D: usize>(g: &PairGeometry<D>) -> Vector<D> {
 }
 
 /// How a pressure gradient is discretised (the `gradient` key of the case).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Gradient {
     /// Ma (2008) first-order-consistent form, `M_i⁻¹ Σ_j B_ij (P_j − P_i)`, with the
     /// near-singular guard `ε_M` falling back to [`Gradient::StandardSph`] per particle.
-    CorrectedMa2008 {
-        /// Guard threshold `ε_M` [-] (method.md §4.2).
-        epsilon: Real,
-    },
+    #[default]
+    CorrectedMa2008,
     /// Standard SPH difference form `Σ_j V_j (P_j − P_i) ∇_i W_ij`.
     StandardSph,
 }
 
 /// Gradient of a scalar field `φ` over all neighbours (theory.md eq. 3.5–3.6), written to
-/// `out[k]` for particle `rows.start + k`. Returns how many rows used the standard-SPH fallback.
-/// `volume(j)` is `V_j = m_j/ρ_j` [m^D] for the fallback.
+/// `out[k]` for particle `rows.start + k`. Returns how many rows used the standard-SPH fallback
+/// because the moment matrix failed the guard `ε_M` (`epsilon`). `volume(j)` is `V_j = m_j/ρ_j`
+/// [m^D] for the standard form.
 pub fn gradient<const D: usize, V: Fn(usize) -> Real + Sync>(
     method: Gradient,
+    epsilon: Real,
     list: &NeighborList<D>,
     phi: &[Real],
     volume: V,
@@ -181,7 +182,7 @@ pub fn gradient<const D: usize, V: Fn(usize) -> Real + Sync>(
             let i = rows.start + k;
             let (js, geo) = list.row(i);
             let minv = match method {
-                Gradient::CorrectedMa2008 { epsilon } => moment_inverse(js, geo, |_| true, epsilon),
+                Gradient::CorrectedMa2008 => moment_inverse(js, geo, |_| true, epsilon),
                 Gradient::StandardSph => None,
             };
             let mut s = Vector::<D>::zeros();
@@ -200,7 +201,7 @@ pub fn gradient<const D: usize, V: Fn(usize) -> Real + Sync>(
                     *grad = s;
                 }
             }
-            usize::from(minv.is_none() && matches!(method, Gradient::CorrectedMa2008 { .. }))
+            usize::from(minv.is_none() && method == Gradient::CorrectedMa2008)
         })
         .sum()
 }
@@ -260,7 +261,8 @@ mod tests {
         let i = nearest(&pos, probe);
         let mut out = [Vector::<D>::zeros()];
         let fallbacks = gradient(
-            Gradient::CorrectedMa2008 { epsilon: 1e-2 },
+            Gradient::CorrectedMa2008,
+            1e-2,
             &list,
             &phi,
             |_| 1.0,
@@ -292,7 +294,7 @@ mod tests {
         let phi: Vec<Real> = pos.iter().map(|p| p[1]).collect();
         let i = nearest(&pos, Vector::<2>::zeros());
         let mut out = [Vector::<2>::zeros()];
-        gradient(Gradient::StandardSph, &list, &phi, |_| 1.0, i..i + 1, &mut out);
+        gradient(Gradient::StandardSph, 1e-2, &list, &phi, |_| 1.0, i..i + 1, &mut out);
         assert!((out[0][1] - 1.0).abs() > 0.1, "got {}", out[0][1]);
     }
 

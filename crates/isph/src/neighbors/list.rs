@@ -73,7 +73,7 @@ impl<const D: usize> NeighborList<D> {
                 f: 0.0,
             },
         );
-        par_rows_mut(&self.offsets, &mut self.j, &mut self.geometry, &|i, js, geo| {
+        par_rows_mut(&self.offsets, &mut self.j, &mut self.geometry, &mut self.counts, &|i, js, geo, _| {
             let mut k = 0;
             grid.for_each_candidate(&positions[i], |j| {
                 let r_ij = positions[i] - positions[j];
@@ -88,7 +88,7 @@ impl<const D: usize> NeighborList<D> {
 
     /// Re-evaluates `r_ij`, `W_ij`, `F_ij` of every cached pair at `positions`.
     pub fn evaluate(&mut self, kernel: &Kernel<D>, positions: &[Vector<D>]) {
-        par_rows_mut(&self.offsets, &mut self.j, &mut self.geometry, &|i, js, geo| {
+        par_rows_mut(&self.offsets, &mut self.j, &mut self.geometry, &mut self.counts, &|i, js, geo, _| {
             for (g, &j) in geo.iter_mut().zip(js.iter()) {
                 *g = pair(kernel, positions[i] - positions[j as usize]);
             }

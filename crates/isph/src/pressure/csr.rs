@@ -106,7 +106,11 @@ impl Csr {
     /// # Panics
     /// If `y.len() != n_rows()`, or a column index is out of range of `x`.
     pub fn mul_vec(&self, x: &[f64], y: &mut [f64]) {
-        assert_eq!(y.len(), self.n_rows(), "Csr::mul_vec: y has the wrong length");
+        assert_eq!(
+            y.len(),
+            self.n_rows(),
+            "Csr::mul_vec: y has the wrong length"
+        );
         debug_assert_eq!(self.col.len(), self.nnz());
         debug_assert_eq!(self.val.len(), self.nnz());
         y.par_iter_mut()
@@ -121,8 +125,16 @@ impl Csr {
     /// # Panics
     /// If `b.len()` or `r.len()` differs from `n_rows()`, or a column index is out of range of `x`.
     pub fn residual(&self, b: &[f64], x: &[f64], r: &mut [f64]) {
-        assert_eq!(r.len(), self.n_rows(), "Csr::residual: r has the wrong length");
-        assert_eq!(b.len(), self.n_rows(), "Csr::residual: b has the wrong length");
+        assert_eq!(
+            r.len(),
+            self.n_rows(),
+            "Csr::residual: r has the wrong length"
+        );
+        assert_eq!(
+            b.len(),
+            self.n_rows(),
+            "Csr::residual: b has the wrong length"
+        );
         r.par_iter_mut()
             .with_min_len(MIN_ROWS_PER_TASK)
             .zip(b.par_iter())

@@ -26,7 +26,7 @@
 //!     rᵢ = s − ωᵢ t
 //! ```
 //!
-//! One iteration costs two products with `A`, two with `K⁻¹`, seven reductions and four fused
+//! One iteration costs two products with `A`, two with `K⁻¹`, seven reductions and three fused
 //! vector updates. The solve stops when `‖b − A x‖₂ ≤ max(rel_tol ‖b‖₂, abs_tol)`; the recurrence
 //! residual `rᵢ` (or `s`) only triggers the test, which is always confirmed on the true residual
 //! `b − A x` recomputed from `x` (the two drift apart in finite precision).
@@ -254,7 +254,9 @@ impl BiCgStab {
                     residual: res,
                 });
             }
-            x.par_iter_mut().with_min_len(MIN_LEN).for_each(|xi| *xi = 0.0);
+            x.par_iter_mut()
+                .with_min_len(MIN_LEN)
+                .for_each(|xi| *xi = 0.0);
             return Ok(SolveInfo {
                 iterations: 0,
                 residual: 0.0,
@@ -574,13 +576,16 @@ mod tests {
             assert!(m[piv][k] != 0.0, "singular matrix");
             m.swap(k, piv);
             b.swap(k, piv);
-            for i in k + 1..n {
-                let f = m[i][k] / m[k][k];
+            let (top, below) = m.split_at_mut(k + 1);
+            let (b_top, b_below) = b.split_at_mut(k + 1);
+            let (pivot, b_k) = (&top[k], b_top[k]);
+            for (row, bi) in below.iter_mut().zip(b_below) {
+                let f = row[k] / pivot[k];
                 if f != 0.0 {
-                    for j in k..n {
-                        m[i][j] -= f * m[k][j];
+                    for (aij, &akj) in row[k..].iter_mut().zip(&pivot[k..]) {
+                        *aij -= f * akj;
                     }
-                    b[i] -= f * b[k];
+                    *bi -= f * b_k;
                 }
             }
         }
@@ -847,7 +852,9 @@ mod tests {
                 tolerance: 1e-10
             }
         );
-        assert!(err.to_string().contains("0 iterations, relative residual 1.0e0"));
+        assert!(err
+            .to_string()
+            .contains("0 iterations, relative residual 1.0e0"));
     }
 
     #[test]

@@ -1,0 +1,120 @@
+//! Free-surface detection (Zheng et al. 2012, reconstructed rule of method.md §7;
+//! docs/theory.md §4). Surface particles carry the Dirichlet condition `P = 0`.
+
+use crate::kernel::Kernel;
+use crate::math::{Real, Vector};
+use crate::neighbors::NeighborList;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::ops::Range;
+
+/// Free-surface detection rule (the `free_surface` key of the case).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum FreeSurface {
+    /// Density ratio `γ = ρ*/ρ0` plus the auxiliary first moment (default):
+    /// `γ < β1` → surface; `γ ≥ β2` → interior; otherwise surface if any component or the norm of
+    /// `f_i = Σ_{j≠i} (r_j − r_i) W_ij / (h Σ_j W_ij)` exceeds `γ_f`.
+    Mixed {
+        /// `β1` [-], below which a particle is on the surface (default 0.85).
+        beta1: Real,
+        /// `β2` [-], at or above which a particle is interior (default 0.97).
+        beta2: Real,
+        /// `γ_f` [-], first-moment threshold (default 0.10, about half its flat-surface value).
+        gamma_f: Real,
+    },
+    /// Density ratio only (Shao & Lo 2003): surface if `ρ*/ρ0 < threshold` (default 0.99).
+    DensityOnly {
+        /// Threshold on `ρ*/ρ0` [-].
+        threshold: Real,
+    },
+}
+
+impl Default for FreeSurface {
+    fn default() -> Self {
+        FreeSurface::Mixed {
+            beta1: 0.85,
+            beta2: 0.97,
+            gamma_f: 0.10,
+        }
+    }
+}
+
+/// First moment `f_i = Σ_{j≠i} (r_j − r_i) W_ij / (h Σ_j W_ij)` (self included below) [-].
+pub fn first_moment<const D: usize>(list: &NeighborList<D>, kernel: &Kernel<D>, i: usize) -> Vector<D> {
+    let (_, geo) = list.row(i);
+    let mut num = Vector::<D>::zeros();
+    let mut den = kernel.value(0.0);
+    for g in geo {
+        num -= g.r_ij * g.w;
+        den += g.w;
+    }
+    num / (kernel.smoothing_length() * den)
+}
+
+/// Flags the fluid particles in `rows` (`flags[k]` for particle `rows.start + k`) from their
+/// summation density `density` (over fluid, wall and dummy neighbours) [kg m⁻³].
+pub fn detect<const D: usize>(
+    rule: &FreeSurface,
+    list: &NeighborList<D>,
+    kernel: &Kernel<D>,
+    rest_density: Real,
+    density: &[Real],
+    rows: Range<usize>,
+    flags: &mut [bool],
+) {
+    flags.par_iter_mut().enumerate().for_each(|(k, flag)| {
+        let i = rows.start + k;
+        let gamma = density[i] / rest_density;
+        *flag = match *rule {
+            FreeSurface::DensityOnly { threshold } => gamma < threshold,
+            FreeSurface::Mixed {
+                beta1,
+                beta2,
+                gamma_f,
+            } => {
+                if gamma < beta1 {
+                    true
+                } else if gamma >= beta2 {
+                    false
+                } else {
+                    let f = first_moment(list, kernel, i);
+                    f.norm() > gamma_f || f.iter().any(|c| c.abs() > gamma_f)
+                }
+            }
+        };
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::operators::density_summation;
+
+    /// The calibration rows of method.md §7 (2D, h = 1.2 Δx, flat free surface on a square lattice).
+    #[test]
+    fn reproduces_the_calibration_table() {
+        let mut pos = Vec::new();
+        for ix in -10..=10 {
+            for iy in -12..=0 {
+                pos.push(Vector::<2>::new(ix as Real, iy as Real));
+            }
+        }
+        let kernel = Kernel::<2>::new(1.2);
+        let mut list = NeighborList::<2>::default();
+        list.build(&kernel, &pos, kernel.support());
+        let mut rho = vec![0.0; pos.len()];
+        density_summation(&list, &kernel, 1.0, 0..pos.len(), &mut rho);
+        let at = |y: Real| pos.iter().position(|p| p[0] == 0.0 && p[1] == y).unwrap();
+        let (top, below, inner) = (at(0.0), at(-1.0), at(-6.0));
+        // Table values are given to three decimals.
+        assert!((rho[top] - 0.785).abs() < 1e-3, "top {}", rho[top]);
+        assert!((rho[below] - 0.996).abs() < 1e-3, "below {}", rho[below]);
+        assert!((rho[inner] - 1.000).abs() < 1e-3, "inner {}", rho[inner]);
+        assert!((first_moment(&list, &kernel, top).norm() - 0.232).abs() < 1e-3);
+        assert!((first_moment(&list, &kernel, below).norm() - 0.006).abs() < 1e-3);
+        let mut flags = vec![false; pos.len()];
+        detect(&FreeSurface::default(), &list, &kernel, 1.0, &rho, 0..pos.len(), &mut flags);
+        assert!(flags[top] && !flags[below] && !flags[inner]);
+    }
+}

@@ -1,0 +1,242 @@
+//! Assembly of the PPE by particle kind (method.md §6.2–6.3; docs/theory.md §6.2–6.4).
+//!
+//! One unknown per particle (fluid, wall and dummy). Rows, in positive-diagonal form:
+//!
+//! | row | equation |
+//! |---|---|
+//! | interior fluid | `Σ_j a_ij (P_i − P_j) = −b_i` (Shao–Lo Laplacian, eq. 3.4) |
+//! | free-surface fluid, dry wall | `P_i = 0` |
+//! | wet wall, `NeumannGradient` | `−n·M⁻¹ Σ_{j∈F∪W} B_wj (P_j − P_w) = −ρ0 (n·g − n·U̇)` |
+//! | wet wall, `LaplacianRow` | as an interior fluid row, with its own source `b_w` |
+//! | dummy | `P_d − P_w(d) = ρ0 (g − U̇)·(r_d − r_w(d))` |
+//!
+//! A wall row whose corrected gradient is near-singular, or whose Neumann diagonal is weak, falls
+//! back to the hydrostatic extrapolation from its fluid neighbours,
+//! `Σ_f W_wf (P_w − P_f) = ρ0 Σ_f W_wf (g − U̇)·(r_w − r_f)`. Keeping the dummy pressures as
+//! explicit two-entry rows is equivalent to substituting them (method.md §6.2) and lets the
+//! solve fill them (stage S7). Every row is finally divided by its diagonal: this is the Jacobi
+//! (diagonal) preconditioner applied once, and it puts residuals of all row kinds on one scale.
+
+use super::csr::Csr;
+use crate::kernel::Kernel;
+use crate::math::{par_rows_mut, prefix_sum, Real, Vector};
+use crate::neighbors::NeighborList;
+use crate::operators::{laplacian_coefficient, ma_weight, moment_inverse, DensityField};
+use crate::particles::{ParticleKind, Particles};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// How wall particles' PPE rows impose the dynamic wall condition `n·∇P = ρ(n·g − n·U̇)`
+/// (the `wall_condition` key of the case).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum WallCondition {
+    /// The Ma (2008) corrected gradient projected on the wall normal (method.md §6.3, option 1).
+    #[default]
+    NeumannGradient,
+    /// Shao–Lo style: the wall row is the ordinary Laplacian row; the dummies carry the Neumann
+    /// condition through their hydrostatic extrapolation (method.md §6.3, alternative).
+    LaplacianRow,
+}
+
+/// What a PPE row imposes (decided once per step, read by both assembly passes).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum RowKind {
+    /// `P_i = 0`: free-surface fluid particle or wall particle without fluid neighbours.
+    #[default]
+    Dirichlet,
+    /// Laplacian row (interior fluid, or wall with [`WallCondition::LaplacianRow`]).
+    Laplacian,
+    /// Neumann wall row through the corrected gradient.
+    Neumann,
+    /// Hydrostatic extrapolation from fluid neighbours (fallback of a Neumann wall row).
+    Extrapolation,
+    /// Dummy row tied to its wall partner.
+    Dummy,
+}
+
+/// Inputs of the assembly that are not particle fields.
+#[derive(Clone, Copy, Debug)]
+pub struct AssemblyParams<const D: usize> {
+    /// Rest density `ρ0` [kg m⁻³].
+    pub rest_density: Real,
+    /// Gravity `g` [m s⁻²].
+    pub gravity: Vector<D>,
+    /// Wall-row formulation.
+    pub wall: WallCondition,
+    /// Near-singular guard `ε_M` of the corrected gradient [-].
+    pub epsilon: Real,
+}
+
+/// Reusable assembly buffers.
+#[derive(Clone, Debug, Default)]
+pub struct Assembly {
+    /// What each row imposes.
+    pub kinds: Vec<RowKind>,
+    lengths: Vec<usize>,
+    /// The assembled (row-scaled) matrix.
+    pub matrix: Csr,
+    /// The right-hand side (row-scaled) [Pa].
+    pub rhs: Vec<Real>,
+}
+
+/// Minimum ratio of a Neumann row's diagonal to the sum of its |coefficients| before the row
+/// falls back to hydrostatic extrapolation (a weak diagonal means a one-sided, ill-posed row).
+const MIN_NEUMANN_DOMINANCE: Real = 0.1;
+
+impl Assembly {
+    /// Assembles the PPE at the predicted configuration cached in `list`, with source `b`
+    /// [s⁻²] for the Laplacian rows and operator density `density`.
+    pub fn assemble<const D: usize>(
+        &mut self,
+        params: &AssemblyParams<D>,
+        kernel: &Kernel<D>,
+        list: &NeighborList<D>,
+        particles: &Particles<D>,
+        density: DensityField<'_>,
+        b: &[Real],
+    ) {
+        let n = particles.len();
+        let fluid = particles.fluid();
+        self.kinds.resize(n, RowKind::Dirichlet);
+        self.kinds.par_iter_mut().enumerate().for_each(|(i, kind)| {
+            *kind = row_kind(params, list, particles, i);
+        });
+        self.lengths.resize(n, 0);
+        let kinds = &self.kinds;
+        self.lengths.par_iter_mut().enumerate().for_each(|(i, len)| {
+            *len = match kinds[i] {
+                RowKind::Dirichlet => 1,
+                RowKind::Dummy => 2,
+                _ => 1 + list.row(i).0.len(),
+            };
+        });
+        prefix_sum(&self.lengths, &mut self.matrix.row_ptr);
+        let nnz = *self.matrix.row_ptr.last().unwrap_or(&0);
+        self.matrix.col.resize(nnz, 0);
+        self.matrix.val.resize(nnz, 0.0);
+        self.rhs.resize(n, 0.0);
+        let eta2 = (0.1 * kernel.smoothing_length()).powi(2);
+        let mass = particles.mass;
+        let rho0 = params.rest_density;
+        let g = params.gravity;
+        let is_fluid = |j: usize| fluid.contains(&j);
+        let Csr { row_ptr, col, val } = &mut self.matrix;
+        par_rows_mut(row_ptr, col, val, &mut self.rhs, &|i, cols, vals, rhs| {
+            let (js, geo) = list.row(i);
+            let a_dyn = g - particles.acceleration[i];
+            cols[0] = i as u32;
+            match kinds[i] {
+                RowKind::Dirichlet => {
+                    vals[0] = 1.0;
+                    *rhs = 0.0;
+                    return;
+                }
+                RowKind::Dummy => {
+                    let w = particles.wall_partner[i] as usize;
+                    cols[1] = w as u32;
+                    vals[0] = 1.0;
+                    vals[1] = -1.0;
+                    *rhs = rho0 * a_dyn.dot(&(particles.position_star[i] - particles.position_star[w]));
+                    return;
+                }
+                RowKind::Laplacian => {
+                    let mut diag = 0.0;
+                    for (k, (&j, g)) in js.iter().zip(geo).enumerate() {
+                        let a = laplacian_coefficient(g, mass, density.at(i), density.at(j as usize), eta2);
+                        cols[k + 1] = j;
+                        vals[k + 1] = -a;
+                        diag += a;
+                    }
+                    vals[0] = diag;
+                    *rhs = -b[i];
+                }
+                RowKind::Neumann => {
+                    let include = |j: usize| particles.kind(j) != ParticleKind::Dummy;
+                    let minv = moment_inverse(js, geo, include, params.epsilon)
+                        .expect("row_kind checked the moment matrix");
+                    let n_w = particles.normal[i];
+                    let mut diag = 0.0;
+                    for (k, (&j, g)) in js.iter().zip(geo).enumerate() {
+                        let c = if include(j as usize) && g.w > 0.0 {
+                            n_w.dot(&(minv * ma_weight(g)))
+                        } else {
+                            0.0
+                        };
+                        cols[k + 1] = j;
+                        vals[k + 1] = -c;
+                        diag += c;
+                    }
+                    vals[0] = diag;
+                    *rhs = -rho0 * n_w.dot(&a_dyn);
+                }
+                RowKind::Extrapolation => {
+                    let mut diag = 0.0;
+                    let mut r = 0.0;
+                    for (k, (&j, g)) in js.iter().zip(geo).enumerate() {
+                        let w = if is_fluid(j as usize) { g.w } else { 0.0 };
+                        cols[k + 1] = j;
+                        vals[k + 1] = -w;
+                        diag += w;
+                        r += w * rho0 * a_dyn.dot(&g.r_ij);
+                    }
+                    vals[0] = diag;
+                    *rhs = r;
+                }
+            }
+            let scale = 1.0 / vals[0];
+            vals.iter_mut().for_each(|v| *v *= scale);
+            *rhs *= scale;
+        });
+    }
+}
+
+/// Decides what row `i` imposes (see the module table).
+fn row_kind<const D: usize>(
+    params: &AssemblyParams<D>,
+    list: &NeighborList<D>,
+    particles: &Particles<D>,
+    i: usize,
+) -> RowKind {
+    let (js, geo) = list.row(i);
+    let fluid = particles.fluid();
+    match particles.kind(i) {
+        ParticleKind::Dummy => RowKind::Dummy,
+        ParticleKind::Fluid => {
+            if particles.free_surface[i] {
+                RowKind::Dirichlet
+            } else {
+                RowKind::Laplacian
+            }
+        }
+        ParticleKind::Wall => {
+            let wet = js.iter().zip(geo).any(|(&j, g)| g.w > 0.0 && fluid.contains(&(j as usize)));
+            if !wet {
+                return RowKind::Dirichlet;
+            }
+            match params.wall {
+                WallCondition::LaplacianRow => RowKind::Laplacian,
+                WallCondition::NeumannGradient => {
+                    let include = |j: usize| particles.kind(j) != ParticleKind::Dummy;
+                    let Some(minv) = moment_inverse(js, geo, include, params.epsilon) else {
+                        return RowKind::Extrapolation;
+                    };
+                    let n_w = particles.normal[i];
+                    let (mut sum, mut abs) = (0.0, 0.0);
+                    for (&j, g) in js.iter().zip(geo) {
+                        if include(j as usize) && g.w > 0.0 {
+                            let c = n_w.dot(&(minv * ma_weight(g)));
+                            sum += c;
+                            abs += c.abs();
+                        }
+                    }
+                    if sum > MIN_NEUMANN_DOMINANCE * abs && sum > 0.0 {
+                        RowKind::Neumann
+                    } else {
+                        RowKind::Extrapolation
+                    }
+                }
+            }
+        }
+    }
+}

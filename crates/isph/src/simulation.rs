@@ -1,0 +1,465 @@
+//! The simulation state and one projection step (method.md §5; docs/theory.md §7).
+
+use crate::boundary::BoundaryMotion;
+use crate::free_surface::{self, FreeSurface};
+use crate::kernel::Kernel;
+use crate::math::{max_by, sum_by, Real, Vector};
+use crate::neighbors::NeighborList;
+use crate::operators::{self, DensityField, Gradient};
+use crate::particles::{Particles, ReorderScratch};
+use crate::pressure::assemble::{Assembly, AssemblyParams, WallCondition};
+use crate::pressure::solve::{BiCgStab, SolveError, SolveInfo, SolverParams};
+use crate::pressure::source::Source;
+use crate::setup::Aabb;
+use crate::time_step::{TimeStepLimit, TimeStepParams};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Which density the Laplacian and the corrector use (method.md §5; they must agree).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OperatorDensity {
+    /// The rest density `ρ0` (default).
+    #[default]
+    Rest,
+    /// The summation density `ρ*` at the predicted positions (Shao & Lo 2003).
+    Predicted,
+}
+
+/// What to do when the PPE solve does not reach its tolerance.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FailurePolicy {
+    /// Report it in the step report and go on with the last iterate.
+    #[default]
+    Warn,
+    /// Stop the run with [`StepError::PressureNotConverged`].
+    Stop,
+}
+
+/// Method choices (the `[method]` table of the case).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Method {
+    /// PPE source term.
+    pub source: Source,
+    /// Pressure-gradient discretisation of the corrector.
+    pub gradient: Gradient,
+    /// Near-singular guard `ε_M` of the corrected gradient [-] (1e-2).
+    pub moment_guard: Real,
+    /// Free-surface detection rule.
+    pub free_surface: FreeSurface,
+    /// Wall-row formulation of the PPE.
+    pub wall: WallCondition,
+    /// Density used by the Laplacian and the corrector.
+    pub density: OperatorDensity,
+}
+
+/// Physical and numerical parameters of a simulation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Params<const D: usize> {
+    /// Rest density `ρ0` [kg m⁻³].
+    pub rest_density: Real,
+    /// Kinematic viscosity `ν` [m² s⁻¹].
+    pub viscosity: Real,
+    /// Gravity `g` [m s⁻²].
+    pub gravity: Vector<D>,
+    /// Particle spacing `Δx` [m].
+    pub spacing: Real,
+    /// Smoothing length `h` [m].
+    pub smoothing_length: Real,
+    /// Method choices.
+    pub method: Method,
+    /// PPE solver settings.
+    pub solver: SolverParams,
+    /// Policy when the PPE solve fails to converge.
+    pub on_solver_failure: FailurePolicy,
+    /// Time-step selection.
+    pub time_step: TimeStepParams,
+    /// Re-order fluid particles by cell every this many steps (0: never).
+    pub reorder_interval: usize,
+    /// A fluid particle outside this box stops the run [m].
+    pub domain: Aabb<D>,
+}
+
+/// What one step did (stage S11 diagnostics).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepReport {
+    /// Time step taken [s].
+    pub dt: Real,
+    /// The limit that selected it.
+    pub dt_limit: TimeStepLimit,
+    /// PPE iterations.
+    pub ppe_iterations: usize,
+    /// Final relative PPE residual (of the row-scaled system) [-].
+    pub ppe_residual: Real,
+    /// Whether the PPE solve met its tolerance.
+    pub ppe_converged: bool,
+    /// Fluid particles flagged as free surface.
+    pub n_free_surface: usize,
+    /// Fluid particles whose corrected gradient fell back to the standard form.
+    pub n_gradient_fallbacks: usize,
+    /// Largest `|∇·u*|` over interior fluid particles [s⁻¹].
+    pub max_divergence: Real,
+    /// Largest `|ρ*/ρ0 − 1|` over interior fluid particles [-].
+    pub max_density_error: Real,
+}
+
+/// Why a step failed. The state is left as it was at the failure, for diagnosis.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum StepError {
+    /// The PPE solve failed and the policy is [`FailurePolicy::Stop`] (or it broke down).
+    #[error("at t = {time:.6} s: {source}")]
+    PressureNotConverged {
+        /// Time at the start of the failed step [s].
+        time: Real,
+        /// The solver's report.
+        source: SolveError,
+    },
+    /// A fluid particle left the domain box or got a non-finite position.
+    #[error("at t = {time:.6} s: fluid particle {id} left the domain at {position:?} (domain {min:?} to {max:?}); the flow has blown up or leaked through a wall")]
+    ParticleLeftDomain {
+        /// Time at the end of the failed step [s].
+        time: Real,
+        /// Stable particle id.
+        id: u64,
+        /// Its position [m].
+        position: Vec<Real>,
+        /// Lower corner of the domain [m].
+        min: Vec<Real>,
+        /// Upper corner of the domain [m].
+        max: Vec<Real>,
+    },
+}
+
+/// Reusable per-step buffers: after the first step, `step` allocates nothing.
+#[derive(Debug, Default)]
+struct Scratch<const D: usize> {
+    viscous: Vec<Vector<D>>,
+    divergence: Vec<Real>,
+    source: Vec<Real>,
+    gradient: Vec<Vector<D>>,
+    assembly: Assembly,
+    solver: BiCgStab,
+    order: Vec<u32>,
+    reorder: ReorderScratch<D>,
+}
+
+/// Ratio of the neighbour-search skin to `h`: it covers the motion from `r^n` to `r*` and
+/// `r^{n+1}` within one step (each at most `C_CFL h` per step for `C_CFL ≤ 0.2`).
+const SKIN_RATIO: Real = 0.5;
+
+/// A running simulation: parameters, particles and the reusable work space.
+pub struct Simulation<const D: usize> {
+    /// Parameters.
+    pub params: Params<D>,
+    /// Kernel.
+    pub kernel: Kernel<D>,
+    /// Particles.
+    pub particles: Particles<D>,
+    /// Neighbour list of the last step (pairs found at `r^n`, geometry at `r*`).
+    pub neighbors: NeighborList<D>,
+    /// Boundary motion.
+    pub motion: BoundaryMotion,
+    /// Simulated time [s].
+    pub time: Real,
+    /// Steps taken.
+    pub steps: usize,
+    f_max: Real,
+    scratch: Scratch<D>,
+}
+
+impl<const D: usize> Simulation<D> {
+    /// A simulation at `t = 0` over `particles` (from [`crate::setup::build`]).
+    pub fn new(params: Params<D>, particles: Particles<D>) -> Self {
+        let kernel = Kernel::new(params.smoothing_length);
+        let mut sim = Self {
+            f_max: params.gravity.norm(),
+            params,
+            kernel,
+            particles,
+            neighbors: NeighborList::default(),
+            motion: BoundaryMotion::Fixed,
+            time: 0.0,
+            steps: 0,
+            scratch: Scratch::default(),
+        };
+        sim.refresh_neighbors();
+        sim
+    }
+
+    /// Search radius `2h + skin` [m].
+    fn search_radius(&self) -> Real {
+        self.kernel.support() + SKIN_RATIO * self.kernel.smoothing_length()
+    }
+
+    fn refresh_neighbors(&mut self) {
+        let radius = self.search_radius();
+        self.neighbors.build(&self.kernel, &self.particles.position, radius);
+    }
+
+    /// One projection step (method.md §5; Shao & Lo 2003, Zhang et al. 2018), stages S0–S11.
+    pub fn step(&mut self) -> Result<StepReport, StepError> {
+        let dt_choice = self.select_time_step(); // S0
+        let dt = dt_choice.dt;
+        let t_next = self.time + dt;
+        self.motion.place(t_next, &mut self.particles); // S1
+        self.reorder_if_due();
+        self.refresh_neighbors(); // pairs at r^n
+        self.predict(dt); // S2
+        self.neighbors.evaluate(&self.kernel, &self.particles.position_star); // S3
+        self.sum_density();
+        self.detect_free_surface();
+        self.evaluate_source(dt); // S4
+        self.assemble(); // S5
+        let ppe = self.solve_pressure()?; // S6 (S7: dummy rows are part of the solve)
+        let n_gradient_fallbacks = self.correct_and_advance(dt); // S7, S8
+        self.time = t_next; // S11
+        self.steps += 1;
+        self.check_domain()?;
+        let (max_divergence, max_density_error) = self.incompressibility_errors();
+        Ok(StepReport {
+            dt,
+            dt_limit: dt_choice.limit,
+            ppe_iterations: ppe.0.iterations,
+            ppe_residual: ppe.0.residual,
+            ppe_converged: ppe.1,
+            n_free_surface: self.particles.n_free_surface(),
+            n_gradient_fallbacks,
+            max_divergence,
+            max_density_error,
+        })
+    }
+
+    /// S0: `Δt` from the CFL, viscous and force limits (eq. 8.1), with `u^n`.
+    fn select_time_step(&self) -> crate::time_step::TimeStep {
+        let p = &self.particles;
+        let u_max = max_by(p.len(), |i| p.velocity[i].norm());
+        self.params
+            .time_step
+            .select(self.kernel.smoothing_length(), u_max, self.params.viscosity, self.f_max)
+    }
+
+    fn reorder_if_due(&mut self) {
+        let every = self.params.reorder_interval;
+        if every == 0 || self.steps == 0 || self.steps % every != 0 {
+            return;
+        }
+        let fluid = self.particles.fluid();
+        self.neighbors.cell_order(fluid, &mut self.scratch.order);
+        self.particles.reorder_fluid(&self.scratch.order, &mut self.scratch.reorder);
+    }
+
+    /// S2: `u* = u^n + Δt (g + ν∇²u^n)`, `r* = r^n + Δt u*` for fluid particles (eq. 7.1).
+    fn predict(&mut self, dt: Real) {
+        let fluid = self.particles.fluid();
+        let p = &mut self.particles;
+        let s = &mut self.scratch;
+        s.viscous.resize(fluid.len(), Vector::<D>::zeros());
+        let rho0 = self.params.rest_density;
+        operators::viscous(
+            &self.neighbors,
+            &self.kernel,
+            p.mass,
+            DensityField::Rest(rho0),
+            self.params.viscosity,
+            &p.velocity,
+            fluid.clone(),
+            &mut s.viscous,
+        );
+        let g = self.params.gravity;
+        let visc = &s.viscous;
+        self.f_max = max_by(visc.len(), |k| (g + visc[k]).norm());
+        let f0 = fluid.start;
+        let (pos, vel) = (&p.position, &p.velocity);
+        p.velocity_star[fluid.clone()]
+            .par_iter_mut()
+            .zip(p.position_star[fluid].par_iter_mut())
+            .enumerate()
+            .for_each(|(k, (u_star, r_star))| {
+                *u_star = vel[f0 + k] + (g + visc[k]) * dt;
+                *r_star = pos[f0 + k] + *u_star * dt;
+            });
+    }
+
+    /// S3: summation density `ρ*` of every particle at `r*` (eq. 3.1).
+    fn sum_density(&mut self) {
+        let n = self.particles.len();
+        operators::density_summation(&self.neighbors, &self.kernel, self.particles.mass, 0..n, &mut self.particles.density);
+    }
+
+    /// S3: free-surface flags of the fluid particles (eq. 4.1–4.2).
+    fn detect_free_surface(&mut self) {
+        let fluid = self.particles.fluid();
+        let p = &mut self.particles;
+        free_surface::detect(
+            &self.params.method.free_surface,
+            &self.neighbors,
+            &self.kernel,
+            self.params.rest_density,
+            &p.density,
+            fluid.clone(),
+            &mut p.free_surface[fluid],
+        );
+    }
+
+    fn operator_density(&self) -> DensityField<'_> {
+        match self.params.method.density {
+            OperatorDensity::Rest => DensityField::Rest(self.params.rest_density),
+            OperatorDensity::Predicted => DensityField::Predicted(&self.particles.density),
+        }
+    }
+
+    /// S4: `∇·u*` at `r*` (eq. 3.2) and the mixed source `b` (eq. 6.1).
+    fn evaluate_source(&mut self, dt: Real) {
+        let n = self.particles.len();
+        let mut div = std::mem::take(&mut self.scratch.divergence);
+        div.resize(n, 0.0);
+        operators::divergence(
+            &self.neighbors,
+            self.particles.mass,
+            self.operator_density(),
+            &self.particles.velocity_star,
+            0..n,
+            &mut div,
+        );
+        let s = &mut self.scratch;
+        s.source.resize(n, 0.0);
+        self.params
+            .method
+            .source
+            .evaluate(dt, self.params.rest_density, &self.particles.density, &div, &mut s.source);
+        s.divergence = div;
+    }
+
+    /// S5: PPE rows by particle kind (eq. 6.2–6.5).
+    fn assemble(&mut self) {
+        let params = AssemblyParams {
+            rest_density: self.params.rest_density,
+            gravity: self.params.gravity,
+            wall: self.params.method.wall,
+            epsilon: self.params.method.moment_guard,
+        };
+        let mut assembly = std::mem::take(&mut self.scratch.assembly);
+        assembly.assemble(
+            &params,
+            &self.kernel,
+            &self.neighbors,
+            &self.particles,
+            self.operator_density(),
+            &self.scratch.source,
+        );
+        self.scratch.assembly = assembly;
+    }
+
+    /// S6: BiCGSTAB solve warm-started from `P^n`; applies the failure policy.
+    fn solve_pressure(&mut self) -> Result<(SolveInfo, bool), StepError> {
+        let s = &mut self.scratch;
+        let result = s.solver.solve(
+            &s.assembly.matrix,
+            &s.assembly.rhs,
+            &mut self.particles.pressure,
+            &self.params.solver,
+        );
+        match result {
+            Ok(info) => Ok((info, true)),
+            Err(SolveError::NotConverged { iterations, residual, .. })
+                if self.params.on_solver_failure == FailurePolicy::Warn =>
+            {
+                Ok((SolveInfo { iterations, residual }, false))
+            }
+            Err(source) => Err(StepError::PressureNotConverged { time: self.time, source }),
+        }
+    }
+
+    /// S7–S8: `u^{n+1} = u* − (Δt/ρ) ∇P^{n+1}` at `r*` (eq. 7.2), then the centred update
+    /// `r^{n+1} = r^n + Δt (u^n + u^{n+1})/2` (eq. 7.3). Boundary particles take their `t^{n+1}`
+    /// pose. Returns the number of gradient fallbacks.
+    fn correct_and_advance(&mut self, dt: Real) -> usize {
+        let fluid = self.particles.fluid();
+        let mass = self.particles.mass;
+        let s = &mut self.scratch;
+        s.gradient.resize(fluid.len(), Vector::<D>::zeros());
+        let density = match self.params.method.density {
+            OperatorDensity::Rest => DensityField::Rest(self.params.rest_density),
+            OperatorDensity::Predicted => DensityField::Predicted(&self.particles.density),
+        };
+        let fallbacks = operators::gradient(
+            self.params.method.gradient,
+            self.params.method.moment_guard,
+            &self.neighbors,
+            &self.particles.pressure,
+            |j| mass / density.at(j),
+            fluid.clone(),
+            &mut s.gradient,
+        );
+        let p = &mut self.particles;
+        let f0 = fluid.start;
+        let grad = &s.gradient;
+        let (u_star, rho_star) = (&p.velocity_star, &p.density);
+        let density_of = |i: usize| match self.params.method.density {
+            OperatorDensity::Rest => self.params.rest_density,
+            OperatorDensity::Predicted => rho_star[i],
+        };
+        p.velocity[fluid.clone()]
+            .par_iter_mut()
+            .zip(p.position[fluid].par_iter_mut())
+            .enumerate()
+            .for_each(|(k, (u, r))| {
+                let i = f0 + k;
+                let u_new = u_star[i] - grad[k] * (dt / density_of(i));
+                *r += (*u + u_new) * (0.5 * dt);
+                *u = u_new;
+            });
+        let b = p.boundary();
+        let (star, pos) = (&p.position_star[b.clone()], &mut p.position[b.clone()]);
+        pos.copy_from_slice(star);
+        let (vstar, vel) = (&p.velocity_star[b.clone()], &mut p.velocity[b]);
+        vel.copy_from_slice(vstar);
+        fallbacks
+    }
+
+    fn check_domain(&self) -> Result<(), StepError> {
+        let p = &self.particles;
+        let d = &self.params.domain;
+        let bad = p.fluid().into_par_iter().find_first(|&i| {
+            let r = &p.position[i];
+            !(0..D).all(|c| r[c].is_finite()) || !d.contains(r)
+        });
+        match bad {
+            None => Ok(()),
+            Some(i) => Err(StepError::ParticleLeftDomain {
+                time: self.time,
+                id: p.id[i],
+                position: p.position[i].iter().copied().collect(),
+                min: d.min.iter().copied().collect(),
+                max: d.max.iter().copied().collect(),
+            }),
+        }
+    }
+
+    /// Largest `|∇·u*|` [s⁻¹] and `|ρ*/ρ0 − 1|` [-] over interior fluid particles of this step.
+    fn incompressibility_errors(&self) -> (Real, Real) {
+        let p = &self.particles;
+        let f0 = p.fluid().start;
+        let n = p.fluid().len();
+        let rho0 = self.params.rest_density;
+        let interior = |k: usize| !p.free_surface[f0 + k];
+        let div = &self.scratch.divergence;
+        (
+            max_by(n, |k| if interior(k) { div[f0 + k].abs() } else { 0.0 }),
+            max_by(n, |k| if interior(k) { (p.density[f0 + k] / rho0 - 1.0).abs() } else { 0.0 }),
+        )
+    }
+
+    /// Kinetic energy `½ m Σ |u|²` and potential energy `−m Σ g·r` of the fluid [J, per metre of
+    /// width in 2D].
+    pub fn energies(&self) -> (Real, Real) {
+        let p = &self.particles;
+        let f0 = p.fluid().start;
+        let n = p.fluid().len();
+        let g = self.params.gravity;
+        let ke = 0.5 * p.mass * sum_by(n, |k| p.velocity[f0 + k].norm_squared());
+        let pe = -p.mass * sum_by(n, |k| g.dot(&p.position[f0 + k]));
+        (ke, pe)
+    }
+}
