@@ -287,19 +287,22 @@ impl<const D: usize> Simulation<D> {
         operators::density_summation(&self.neighbors, &self.kernel, self.particles.mass, 0..n, &mut self.particles.density);
     }
 
-    /// S3: free-surface flags of the fluid particles (eq. 4.1–4.2).
+    /// S3: free-surface flags (eq. 4.1–4.2) of the fluid particles, and of the wall particles:
+    /// a wall particle near the waterline has a truncated support like a surface particle, and
+    /// its PPE row is then the hydrostatic extrapolation rather than a one-sided Neumann row.
     fn detect_free_surface(&mut self) {
-        let fluid = self.particles.fluid();
         let p = &mut self.particles;
-        free_surface::detect(
-            &self.params.method.free_surface,
-            &self.neighbors,
-            &self.kernel,
-            self.params.rest_density,
-            &p.density,
-            fluid.clone(),
-            &mut p.free_surface[fluid],
-        );
+        for rows in [p.walls(), p.fluid()] {
+            free_surface::detect(
+                &self.params.method.free_surface,
+                &self.neighbors,
+                &self.kernel,
+                self.params.rest_density,
+                &p.density,
+                rows.clone(),
+                &mut p.free_surface[rows],
+            );
+        }
     }
 
     fn operator_density(&self) -> DensityField<'_> {

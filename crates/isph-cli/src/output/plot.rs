@@ -129,22 +129,32 @@ fn data_bounds(series: &[Series<'_>]) -> Option<((f64, f64), (f64, f64))> {
         })
 }
 
+/// Largest magnitude kept on an axis. plotters' tick generator loops forever
+/// if the axis width `end - start` overflows to infinity, so data beyond this
+/// is clamped (and clipped from the chart) to keep the padded width finite.
+const AXIS_LIMIT: f64 = f64::MAX / 4.0;
+
 /// Axis range covering `[lo, hi]` with a 5 % margin each side. A degenerate
 /// (zero or vanishingly small) span is widened to ±5 % of the value, or ±0.5
-/// around zero. The result is always finite with `start < end`.
+/// around zero. The result is finite, with `start < end` and a finite width.
 fn padded_range(lo: f64, hi: f64) -> Range<f64> {
+    let (lo, hi) = (
+        lo.clamp(-AXIS_LIMIT, AXIS_LIMIT),
+        hi.clamp(-AXIS_LIMIT, AXIS_LIMIT),
+    );
+    let span = hi - lo;
     let scale = lo.abs().max(hi.abs());
-    // Written so that `hi - lo` cannot overflow.
-    let span = 0.5 * hi - 0.5 * lo;
-    let (start, end) = if span > scale * 1e-12 {
-        let margin = 2.0 * MARGIN * span;
-        (lo - margin, hi + margin)
+    if span > scale * 1e-12 {
+        let margin = MARGIN * span;
+        (lo - margin)..(hi + margin)
     } else {
-        let centre = 0.5 * lo + 0.5 * hi;
-        let half = if scale > 0.0 { MARGIN * scale } else { 0.5 };
-        (centre - half, centre + half)
-    };
-    start.max(f64::MIN)..end.min(f64::MAX)
+        let centre = 0.5 * (lo + hi);
+        let half = MARGIN * scale;
+        // Around zero (or for subnormal values, where `half` underflows) fall
+        // back to a unit-wide axis.
+        let half = if centre - half < centre + half { half } else { 0.5 };
+        (centre - half)..(centre + half)
+    }
 }
 
 /// Splits a polyline at its non-finite points into finite runs.
@@ -420,10 +430,17 @@ mod tests {
         let r = padded_range(4.0, 4.0);
         assert!((r.start - 3.8).abs() < 1e-12 && (r.end - 4.2).abs() < 1e-12);
         assert_eq!(padded_range(0.0, 0.0), -0.5..0.5);
-        let r = padded_range(-f64::MAX, f64::MAX);
-        assert!(r.start.is_finite() && r.end.is_finite() && r.start < r.end);
-        let r = padded_range(f64::MAX, f64::MAX);
-        assert!(r.start.is_finite() && r.end.is_finite() && r.start < r.end);
+        for (lo, hi) in [
+            (-f64::MAX, f64::MAX),
+            (f64::MAX, f64::MAX),
+            (-f64::MAX, -f64::MAX),
+            (1e300, 1e300 * (1.0 + 1e-14)),
+            (5e-324, 5e-324),
+        ] {
+            let r = padded_range(lo, hi);
+            assert!(r.start < r.end, "{lo}..{hi} -> {r:?}");
+            assert!((r.end - r.start).is_finite(), "{lo}..{hi} -> {r:?}");
+        }
     }
 
     #[test]

@@ -37,6 +37,10 @@ pub enum WallCondition {
     /// Shao–Lo style: the wall row is the ordinary Laplacian row; the dummies carry the Neumann
     /// condition through their hydrostatic extrapolation (method.md §6.3, alternative).
     LaplacianRow,
+    /// Kernel-weighted hydrostatic extrapolation from the fluid neighbours (the form of Adami,
+    /// Hu & Adams 2012, here as an implicit PPE row):
+    /// `Σ_f W_wf (P_w − P_f) = ρ0 Σ_f W_wf (g − U̇)·(r_w − r_f)`.
+    Extrapolation,
 }
 
 /// What a PPE row imposes (decided once per step, read by both assembly passes).
@@ -216,6 +220,8 @@ fn row_kind<const D: usize>(
             }
             match params.wall {
                 WallCondition::LaplacianRow => RowKind::Laplacian,
+                WallCondition::Extrapolation => RowKind::Extrapolation,
+                WallCondition::NeumannGradient if particles.free_surface[i] => RowKind::Extrapolation,
                 WallCondition::NeumannGradient => {
                     let include = |j: usize| particles.kind(j) != ParticleKind::Dummy;
                     let Some(minv) = moment_inverse(js, geo, include, params.epsilon) else {
