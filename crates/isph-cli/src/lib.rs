@@ -1,3 +1,8 @@
 //! isph command-line front end: case files, run loop, output writers.
+#![warn(missing_docs)]
 
+pub mod case;
+pub mod check;
 pub mod output;
+pub mod reference;
+pub mod run;

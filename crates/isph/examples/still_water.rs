@@ -7,6 +7,7 @@ use isph::operators::Gradient;
 use isph::pressure::assemble::WallCondition;
 use isph::pressure::solve::SolverParams;
 use isph::pressure::source::Source;
+use isph::shifting::Shifting;
 use isph::setup::{build, Aabb, FluidBlock, Geometry};
 use isph::simulation::{FailurePolicy, Method, OperatorDensity, Params, Simulation};
 use isph::time_step::TimeStepParams;
@@ -42,6 +43,8 @@ fn main() {
             free_surface: FreeSurface::default(),
             wall,
             density: OperatorDensity::Rest,
+            turbulence: isph::turbulence::Turbulence::default(),
+            shifting: match std::env::var("LIND_A").ok().and_then(|a| a.parse().ok()) { Some(a) => Shifting::Lind2012 { a, r: 0.2, n: 4, div_r_threshold: 1.5, max_shift: 0.2 }, None => Shifting::default() },
         },
         solver: SolverParams { rel_tol: 1e-7, abs_tol: 1e-12, max_iters: 2000 },
         on_solver_failure: FailurePolicy::Warn,
@@ -53,6 +56,12 @@ fn main() {
     let end: f64 = std::env::args().nth(2).and_then(|s| s.parse().ok()).unwrap_or(1.0);
     while sim.time < end {
         let report = sim.step().expect("step failed");
+        if std::env::var("ISPH_STEPS").is_ok() && sim.steps < 120 {
+            let p = &sim.particles;
+            let f = p.fluid();
+            let i = f.clone().max_by(|&a, &b| p.velocity[a].norm().partial_cmp(&p.velocity[b].norm()).unwrap()).unwrap();
+            println!("step {} shift {:.2e} corr {} maxu {:.2e} at {:?} fs {} it {}", sim.steps, report.max_shift, report.n_wall_corrections, p.velocity[i].norm(), p.position[i].as_slice(), p.free_surface[i], report.ppe_iterations);
+        }
         if sim.steps % 100 == 0 {
             let p = &sim.particles;
             let bed = p.walls().filter(|&w| p.position[w][1] < 0.0 && (p.position[w][0] - 0.5).abs() < dx).map(|w| p.pressure[w]).next().unwrap_or(f64::NAN);

@@ -4,7 +4,9 @@
 //! `n·∇P = ρ (n·g − n·U̇)` (docs/theory.md §5).
 
 use crate::math::Real;
+use crate::neighbors::NeighborList;
 use crate::particles::Particles;
+use rayon::prelude::*;
 
 /// Prescribed motion of the boundary particles.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
@@ -28,4 +30,51 @@ impl BoundaryMotion {
             }
         }
     }
+}
+
+/// Kinematic wall condition on positions (stage S8, docs/theory.md §5.4): a fluid particle whose
+/// centre has crossed the face of its nearest wall particle `w` — the plane `Δx/2` in front of
+/// `r_w` along `n_w` — is put back on the face, and the part of its velocity relative to the
+/// wall that points into the wall, `min(0, (u − U)·n_w)`, is removed (`u·n = U·n`).
+///
+/// The pressure alone keeps interior particles off the walls; free-surface particles carry
+/// `P = 0` and, in thin jets along a wall, nothing else stops them. Returns how many particles
+/// were corrected (reported every step, so a case that relies on it shows it).
+pub fn enforce_non_penetration<const D: usize>(
+    particles: &mut Particles<D>,
+    list: &NeighborList<D>,
+    spacing: Real,
+) -> usize {
+    let f0 = particles.fluid().start;
+    let walls = particles.walls();
+    let normal = &particles.normal;
+    let (boundary_pos, fluid_pos) = particles.position.split_at_mut(f0);
+    let (boundary_vel, fluid_vel) = particles.velocity.split_at_mut(f0);
+    let (boundary_pos, boundary_vel) = (&*boundary_pos, &*boundary_vel);
+    fluid_pos
+        .par_iter_mut()
+        .zip(fluid_vel.par_iter_mut())
+        .enumerate()
+        .map(|(k, (r, u))| {
+            let (js, _) = list.row(f0 + k);
+            let nearest = js
+                .iter()
+                .map(|&j| j as usize)
+                .filter(|j| walls.contains(j))
+                .map(|w| ((*r - boundary_pos[w]).norm_squared(), w))
+                .min_by(|a, b| a.0.total_cmp(&b.0));
+            let Some((_, w)) = nearest else { return 0 };
+            let n = normal[w];
+            let depth = (*r - boundary_pos[w]).dot(&n) - 0.5 * spacing;
+            if depth >= 0.0 {
+                return 0;
+            }
+            *r -= n * depth;
+            let un = (*u - boundary_vel[w]).dot(&n);
+            if un < 0.0 {
+                *u -= n * un;
+            }
+            1
+        })
+        .sum()
 }

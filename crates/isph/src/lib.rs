@@ -32,5 +32,7 @@ pub mod particles;
 pub mod pressure;
 pub mod probes;
 pub mod setup;
+pub mod shifting;
 pub mod simulation;
 pub mod time_step;
+pub mod turbulence;

@@ -66,22 +66,23 @@ pub fn divergence<const D: usize>(
     });
 }
 
-/// Laminar viscous term, Cleary & Monaghan (1999) (theory.md eq. 3.3):
-/// `(ν∇²u)_i = Σ_j 2(D+2) m_j (ν_i+ν_j)/(ρ_i+ρ_j) · (u_ij·r_ij)/(r_ij²+η²) · ∇_i W_ij` [m s⁻²],
-/// with one kinematic viscosity `ν` [m² s⁻¹] and `η = 0.1 h`. Boundary particles carry `u = U`
-/// (no-slip).
-pub fn viscous<const D: usize>(
+/// Viscous term, Cleary & Monaghan (1999) (theory.md eq. 3.3):
+/// `(∇·(ν∇u))_i = Σ_j 2(D+2) m_j (ν_i+ν_j)/(ρ_i+ρ_j) · (u_ij·r_ij)/(r_ij²+η²) · ∇_i W_ij`
+/// [m s⁻²], with the kinematic viscosity `nu(i)` of each particle [m² s⁻¹] (laminar plus eddy
+/// viscosity) and `η = 0.1 h`. Boundary particles carry `u = U` (no-slip).
+#[allow(clippy::too_many_arguments)]
+pub fn viscous<const D: usize, N: Fn(usize) -> Real + Sync>(
     list: &NeighborList<D>,
     kernel: &Kernel<D>,
     mass: Real,
     density: DensityField<'_>,
-    nu: Real,
+    nu: N,
     velocity: &[Vector<D>],
     rows: Range<usize>,
     out: &mut [Vector<D>],
 ) {
     let eta2 = (0.1 * kernel.smoothing_length()).powi(2);
-    let factor = 2.0 * (D as Real + 2.0) * mass * 2.0 * nu;
+    let factor = 2.0 * (D as Real + 2.0) * mass;
     out.par_iter_mut().enumerate().for_each(|(k, acc)| {
         let i = rows.start + k;
         let (js, geo) = list.row(i);
@@ -89,7 +90,7 @@ pub fn viscous<const D: usize>(
         for (&j, g) in js.iter().zip(geo) {
             let j = j as usize;
             let u_ij = velocity[i] - velocity[j];
-            let s = u_ij.dot(&g.r_ij) / ((density.at(i) + density.at(j)) * (g.r2() + eta2));
+            let s = (nu(i) + nu(j)) * u_ij.dot(&g.r_ij) / ((density.at(i) + density.at(j)) * (g.r2() + eta2));
             a += g.grad() * s;
         }
         *acc = a * factor;
@@ -112,9 +113,34 @@ pub fn laplacian_coefficient<const D: usize>(
     -8.0 * mass * g.f * r2 / (s * s * (r2 + eta2))
 }
 
+/// Settings of the Ma (2008) first-order-consistent gradient (theory.md eq. 3.5).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Correction {
+    /// Near-singular guard `ε_M` [-] (method.md §4.2: 1e-2).
+    pub epsilon: Real,
+    /// Regularisation `η²` of the weights `W/(|e|² + η²)` [m²], with `η = 0.1 h` as in the
+    /// Laplacian (eq. 3.4).
+    pub eta2: Real,
+}
+
+impl Correction {
+    /// The guard `epsilon` with `η = 0.1 h` for smoothing length `h` [m].
+    pub fn new(epsilon: Real, h: Real) -> Self {
+        Self {
+            epsilon,
+            eta2: (0.1 * h).powi(2),
+        }
+    }
+}
+
 /// Inverse of the moment matrix of the Ma (2008) first-order-consistent gradient
 /// (theory.md eq. 3.5), over the neighbours `j` of a row for which `include(j)` holds:
-/// `M_i = Σ_j W_ij e_ij ⊗ e_ij / |e_ij|²`, `e_ij = r_j − r_i`.
+/// `M_i = Σ_j W_ij e_ij ⊗ e_ij / (|e_ij|² + η²)`, `e_ij = r_j − r_i`.
+///
+/// The `η²` regularisation (a project choice) keeps `B_ij` bounded when two particles come
+/// close: with `1/|e|²` the weight grows as `1/|e|`, and a close pair with any pressure
+/// difference is kicked apart. Because `M` and `B` carry the same weights, the gradient stays
+/// exact for linear fields.
 ///
 /// Returns `None` when the guard fires, `det M_i < ε_M (tr M_i / D)^D` (near-singular:
 /// collinear or too few neighbours), so the caller falls back to the standard SPH form.
@@ -122,30 +148,55 @@ pub fn moment_inverse<const D: usize, I: Fn(usize) -> bool>(
     js: &[u32],
     geo: &[PairGeometry<D>],
     include: I,
-    epsilon: Real,
+    c: Correction,
 ) -> Option<Matrix<D>> {
     let mut m = Matrix::<D>::zeros();
     for (&j, g) in js.iter().zip(geo) {
         let r2 = g.r2();
         if g.w > 0.0 && r2 > 0.0 && include(j as usize) {
-            m += g.r_ij * g.r_ij.transpose() * (g.w / r2);
+            m += g.r_ij * g.r_ij.transpose() * (g.w / (r2 + c.eta2));
         }
     }
     let trace = m.trace();
     let (det, inverse) = det_inverse(&m);
-    if trace <= 0.0 || det < epsilon * (trace / D as Real).powi(D as i32) {
+    if trace <= 0.0 || det < c.epsilon * (trace / D as Real).powi(D as i32) {
         return None;
     }
     inverse
 }
 
-/// The vector `B_ij = W_ij e_ij / |e_ij|²` of the Ma (2008) gradient, `e_ij = r_j − r_i = −r_ij`
-/// [m⁻ᴰ⁻¹].
+/// Velocity gradient `(∇u)_i` (the matrix `∂u_a/∂x_b`) by the Ma (2008) corrected form over
+/// the neighbours `j` with `include(j)`: `(∇u)_i = Σ_j (u_j − u_i) ⊗ B_ij · M_i⁻¹` (theory.md
+/// eq. 3.8); zero where the moment matrix fails the guard `ε_M`.
+pub fn velocity_gradient<const D: usize, I: Fn(usize) -> bool>(
+    js: &[u32],
+    geo: &[PairGeometry<D>],
+    velocity: &[Vector<D>],
+    i: usize,
+    include: I,
+    c: Correction,
+) -> Matrix<D> {
+    match moment_inverse(js, geo, &include, c) {
+        Some(minv) => {
+            let mut s = Matrix::<D>::zeros();
+            for (&j, g) in js.iter().zip(geo) {
+                if include(j as usize) {
+                    s += (velocity[j as usize] - velocity[i]) * ma_weight(g, c.eta2).transpose();
+                }
+            }
+            s * minv
+        }
+        None => Matrix::<D>::zeros(),
+    }
+}
+
+/// The vector `B_ij = W_ij e_ij / (|e_ij|² + η²)` of the Ma (2008) gradient,
+/// `e_ij = r_j − r_i = −r_ij` [m⁻ᴰ⁻¹].
 #[inline]
-pub fn ma_weight<const D: usize>(g: &PairGeometry<D>) -> Vector<D> {
+pub fn ma_weight<const D: usize>(g: &PairGeometry<D>, eta2: Real) -> Vector<D> {
     let r2 = g.r2();
     if r2 > 0.0 {
-        g.r_ij * (-g.w / r2)
+        g.r_ij * (-g.w / (r2 + eta2))
     } else {
         Vector::<D>::zeros()
     }
@@ -159,20 +210,23 @@ pub enum Gradient {
     /// near-singular guard `ε_M` falling back to [`Gradient::StandardSph`] per particle.
     #[default]
     CorrectedMa2008,
-    /// Standard SPH difference form `Σ_j V_j (P_j − P_i) ∇_i W_ij`.
+    /// Standard antisymmetric SPH form (Monaghan 1992), momentum-conserving:
+    /// `(∇P)_i = ρ_i Σ_j m_j (P_i/ρ_i² + P_j/ρ_j²) ∇_i W_ij` (eq. 3.7).
     StandardSph,
 }
 
-/// Gradient of a scalar field `φ` over all neighbours (theory.md eq. 3.5–3.6), written to
-/// `out[k]` for particle `rows.start + k`. Returns how many rows used the standard-SPH fallback
-/// because the moment matrix failed the guard `ε_M` (`epsilon`). `volume(j)` is `V_j = m_j/ρ_j`
-/// [m^D] for the standard form.
-pub fn gradient<const D: usize, V: Fn(usize) -> Real + Sync>(
+/// Gradient of a scalar field `φ` over all neighbours (theory.md eq. 3.5–3.7), written to
+/// `out[k]` for particle `rows.start + k`, with particle mass `m` [kg] and densities `ρ`.
+/// Returns how many rows of the corrected form fell back to the difference form
+/// `Σ_j V_j (φ_j − φ_i) ∇_i W_ij` because the moment matrix failed the guard `ε_M` (`epsilon`).
+#[allow(clippy::too_many_arguments)]
+pub fn gradient<const D: usize>(
     method: Gradient,
-    epsilon: Real,
+    c: Correction,
     list: &NeighborList<D>,
     phi: &[Real],
-    volume: V,
+    mass: Real,
+    density: DensityField<'_>,
     rows: Range<usize>,
     out: &mut [Vector<D>],
 ) -> usize {
@@ -181,27 +235,33 @@ pub fn gradient<const D: usize, V: Fn(usize) -> Real + Sync>(
         .map(|(k, grad)| {
             let i = rows.start + k;
             let (js, geo) = list.row(i);
-            let minv = match method {
-                Gradient::CorrectedMa2008 => moment_inverse(js, geo, |_| true, epsilon),
-                Gradient::StandardSph => None,
-            };
             let mut s = Vector::<D>::zeros();
-            match minv {
+            if method == Gradient::StandardSph {
+                let rho_i = density.at(i);
+                for (&j, g) in js.iter().zip(geo) {
+                    let rho_j = density.at(j as usize);
+                    s += g.grad() * (phi[i] / (rho_i * rho_i) + phi[j as usize] / (rho_j * rho_j));
+                }
+                *grad = s * (mass * rho_i);
+                return 0;
+            }
+            match moment_inverse(js, geo, |_| true, c) {
                 Some(minv) => {
                     for (&j, g) in js.iter().zip(geo) {
-                        s += ma_weight(g) * (phi[j as usize] - phi[i]);
+                        s += ma_weight(g, c.eta2) * (phi[j as usize] - phi[i]);
                     }
                     *grad = minv * s;
+                    0
                 }
                 None => {
                     for (&j, g) in js.iter().zip(geo) {
                         let j = j as usize;
-                        s += g.grad() * (volume(j) * (phi[j] - phi[i]));
+                        s += g.grad() * (mass / density.at(j) * (phi[j] - phi[i]));
                     }
                     *grad = s;
+                    1
                 }
             }
-            usize::from(minv.is_none() && method == Gradient::CorrectedMa2008)
         })
         .sum()
 }
@@ -262,10 +322,11 @@ mod tests {
         let mut out = [Vector::<D>::zeros()];
         let fallbacks = gradient(
             Gradient::CorrectedMa2008,
-            1e-2,
+            Correction::new(1e-2, 1.3),
             &list,
             &phi,
-            |_| 1.0,
+            1.0,
+            DensityField::Rest(1.0),
             i..i + 1,
             &mut out,
         );
@@ -294,7 +355,7 @@ mod tests {
         let phi: Vec<Real> = pos.iter().map(|p| p[1]).collect();
         let i = nearest(&pos, Vector::<2>::zeros());
         let mut out = [Vector::<2>::zeros()];
-        gradient(Gradient::StandardSph, 1e-2, &list, &phi, |_| 1.0, i..i + 1, &mut out);
+        gradient(Gradient::StandardSph, Correction::new(1e-2, 1.3), &list, &phi, 1.0, DensityField::Rest(1.0), i..i + 1, &mut out);
         assert!((out[0][1] - 1.0).abs() > 0.1, "got {}", out[0][1]);
     }
 
@@ -343,7 +404,7 @@ mod tests {
         let i = nearest(&pos, Vector::<2>::zeros());
         let vel: Vec<Vector<2>> = pos.iter().map(|p| Vector::<2>::new(p[1] * p[1], 0.0)).collect();
         let mut out = [Vector::<2>::zeros()];
-        viscous(&list, &kernel, 1.0, DensityField::Rest(1.0), 1.0, &vel, i..i + 1, &mut out);
+        viscous(&list, &kernel, 1.0, DensityField::Rest(1.0), |_| 1.0, &vel, i..i + 1, &mut out);
         out[0][0]
     }
 

@@ -1,16 +1,18 @@
 //! The simulation state and one projection step (method.md §5; docs/theory.md §7).
 
-use crate::boundary::BoundaryMotion;
+use crate::boundary::{self, BoundaryMotion};
 use crate::free_surface::{self, FreeSurface};
 use crate::kernel::Kernel;
 use crate::math::{max_by, sum_by, Real, Vector};
 use crate::neighbors::NeighborList;
-use crate::operators::{self, DensityField, Gradient};
-use crate::particles::{Particles, ReorderScratch};
+use crate::operators::{self, Correction, DensityField, Gradient};
+use crate::particles::{ParticleKind, Particles, ReorderScratch};
 use crate::pressure::assemble::{Assembly, AssemblyParams, WallCondition};
 use crate::pressure::solve::{BiCgStab, SolveError, SolveInfo, SolverParams};
 use crate::pressure::source::Source;
+use crate::shifting::{ShiftInputs, ShiftReport, ShiftScratch, Shifting};
 use crate::setup::Aabb;
+use crate::turbulence::Turbulence;
 use crate::time_step::{TimeStepLimit, TimeStepParams};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -52,6 +54,10 @@ pub struct Method {
     pub wall: WallCondition,
     /// Density used by the Laplacian and the corrector.
     pub density: OperatorDensity,
+    /// Particle shifting.
+    pub shifting: Shifting,
+    /// Turbulence closure (eddy viscosity).
+    pub turbulence: Turbulence,
 }
 
 /// Physical and numerical parameters of a simulation.
@@ -98,6 +104,10 @@ pub struct StepReport {
     pub n_free_surface: usize,
     /// Fluid particles whose corrected gradient fell back to the standard form.
     pub n_gradient_fallbacks: usize,
+    /// Largest particle shift of the step [m].
+    pub max_shift: Real,
+    /// Fluid particles put back on a wall face by the kinematic wall condition.
+    pub n_wall_corrections: usize,
     /// Largest `|∇·u*|` over interior fluid particles [s⁻¹].
     pub max_divergence: Real,
     /// Largest `|ρ*/ρ0 − 1|` over interior fluid particles [-].
@@ -142,6 +152,9 @@ struct Scratch<const D: usize> {
     solver: BiCgStab,
     order: Vec<u32>,
     reorder: ReorderScratch<D>,
+    shift: ShiftScratch<D>,
+    occupies: Vec<bool>,
+    eddy: Vec<Real>,
 }
 
 /// Ratio of the neighbour-search skin to `h`: it covers the motion from `r^n` to `r*` and
@@ -213,6 +226,9 @@ impl<const D: usize> Simulation<D> {
         self.assemble(); // S5
         let ppe = self.solve_pressure()?; // S6 (S7: dummy rows are part of the solve)
         let n_gradient_fallbacks = self.correct_and_advance(dt); // S7, S8
+        let shift = self.shift(dt); // S9
+        let n_wall_corrections =
+            boundary::enforce_non_penetration(&mut self.particles, &self.neighbors, self.params.spacing);
         self.time = t_next; // S11
         self.steps += 1;
         self.check_domain()?;
@@ -225,6 +241,8 @@ impl<const D: usize> Simulation<D> {
             ppe_converged: ppe.1,
             n_free_surface: self.particles.n_free_surface(),
             n_gradient_fallbacks,
+            n_wall_corrections,
+            max_shift: shift.max_shift,
             max_divergence,
             max_density_error,
         })
@@ -251,17 +269,28 @@ impl<const D: usize> Simulation<D> {
 
     /// S2: `u* = u^n + Δt (g + ν∇²u^n)`, `r* = r^n + Δt u*` for fluid particles (eq. 7.1).
     fn predict(&mut self, dt: Real) {
+        let correction = self.correction();
         let fluid = self.particles.fluid();
         let p = &mut self.particles;
         let s = &mut self.scratch;
         s.viscous.resize(fluid.len(), Vector::<D>::zeros());
         let rho0 = self.params.rest_density;
+        s.eddy.resize(p.len(), 0.0);
+        self.params.method.turbulence.eddy_viscosity(
+            &self.neighbors,
+            &p.velocity,
+            self.params.spacing,
+            correction,
+            fluid.clone(),
+            &mut s.eddy[fluid.clone()],
+        );
+        let (nu0, eddy) = (self.params.viscosity, &s.eddy);
         operators::viscous(
             &self.neighbors,
             &self.kernel,
             p.mass,
             DensityField::Rest(rho0),
-            self.params.viscosity,
+            |i| nu0 + eddy[i],
             &p.velocity,
             fluid.clone(),
             &mut s.viscous,
@@ -305,6 +334,10 @@ impl<const D: usize> Simulation<D> {
         }
     }
 
+    fn correction(&self) -> Correction {
+        Correction::new(self.params.method.moment_guard, self.kernel.smoothing_length())
+    }
+
     fn operator_density(&self) -> DensityField<'_> {
         match self.params.method.density {
             OperatorDensity::Rest => DensityField::Rest(self.params.rest_density),
@@ -340,7 +373,7 @@ impl<const D: usize> Simulation<D> {
             rest_density: self.params.rest_density,
             gravity: self.params.gravity,
             wall: self.params.method.wall,
-            epsilon: self.params.method.moment_guard,
+            correction: self.correction(),
         };
         let mut assembly = std::mem::take(&mut self.scratch.assembly);
         assembly.assemble(
@@ -365,9 +398,10 @@ impl<const D: usize> Simulation<D> {
         );
         match result {
             Ok(info) => Ok((info, true)),
-            Err(SolveError::NotConverged { iterations, residual, .. })
-                if self.params.on_solver_failure == FailurePolicy::Warn =>
-            {
+            Err(
+                SolveError::NotConverged { iterations, residual, .. }
+                | SolveError::Breakdown { iterations, residual, .. },
+            ) if self.params.on_solver_failure == FailurePolicy::Warn => {
                 Ok((SolveInfo { iterations, residual }, false))
             }
             Err(source) => Err(StepError::PressureNotConverged { time: self.time, source }),
@@ -378,6 +412,7 @@ impl<const D: usize> Simulation<D> {
     /// `r^{n+1} = r^n + Δt (u^n + u^{n+1})/2` (eq. 7.3). Boundary particles take their `t^{n+1}`
     /// pose. Returns the number of gradient fallbacks.
     fn correct_and_advance(&mut self, dt: Real) -> usize {
+        let correction = self.correction();
         let fluid = self.particles.fluid();
         let mass = self.particles.mass;
         let s = &mut self.scratch;
@@ -388,10 +423,11 @@ impl<const D: usize> Simulation<D> {
         };
         let fallbacks = operators::gradient(
             self.params.method.gradient,
-            self.params.method.moment_guard,
+            correction,
             &self.neighbors,
             &self.particles.pressure,
-            |j| mass / density.at(j),
+            mass,
+            density,
             fluid.clone(),
             &mut s.gradient,
         );
@@ -419,6 +455,40 @@ impl<const D: usize> Simulation<D> {
         let (vstar, vel) = (&p.velocity_star[b.clone()], &mut p.velocity[b]);
         vel.copy_from_slice(vstar);
         fallbacks
+    }
+
+    /// S9: particle shifting at `r^{n+1}` with the Taylor correction of `u` (eq. 7.6–7.9).
+    fn shift(&mut self, dt: Real) -> ShiftReport {
+        if self.params.method.shifting == Shifting::None {
+            return ShiftReport::default();
+        }
+        self.neighbors.evaluate(&self.kernel, &self.particles.position);
+        let correction = self.correction();
+        let p = &mut self.particles;
+        let occupies = &mut self.scratch.occupies;
+        occupies.resize(p.len(), true);
+        occupies.par_iter_mut().enumerate().for_each(|(i, o)| {
+            *o = match p.kind(i) {
+                ParticleKind::Fluid => true,
+                ParticleKind::Wall => !p.free_surface[i],
+                ParticleKind::Dummy => !p.free_surface[p.wall_partner[i] as usize],
+            };
+        });
+        let inputs = ShiftInputs {
+            list: &self.neighbors,
+            kernel: &self.kernel,
+            spacing: self.params.spacing,
+            volume: p.mass / self.params.rest_density,
+            fluid: p.fluid(),
+            free_surface: &p.free_surface,
+            occupies: &self.scratch.occupies,
+            correction,
+            dt,
+        };
+        self.params
+            .method
+            .shifting
+            .apply(&inputs, &mut p.position, &mut p.velocity, &mut self.scratch.shift)
     }
 
     fn check_domain(&self) -> Result<(), StepError> {

@@ -9,6 +9,8 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
+use plotters::coord::ranged1d::Ranged;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::{register_font, FontStyle};
 
@@ -152,8 +154,69 @@ fn padded_range(lo: f64, hi: f64) -> Range<f64> {
         let half = MARGIN * scale;
         // Around zero (or for subnormal values, where `half` underflows) fall
         // back to a unit-wide axis.
-        let half = if centre - half < centre + half { half } else { 0.5 };
+        let half = if centre - half < centre + half {
+            half
+        } else {
+            0.5
+        };
         (centre - half)..(centre + half)
+    }
+}
+
+/// Number of labelled ticks requested per axis.
+const N_TICKS: usize = 10;
+
+/// How the tick labels of one axis are written. plotters' default labels
+/// lose all digits for small values (1e-7 shows as "0.0") and grow very long
+/// for large ones, so the number of digits is derived from the tick spacing.
+#[derive(Debug, Clone, Copy)]
+struct TickFormat {
+    /// Decimal exponent of the tick spacing.
+    step_exp: i32,
+    /// Scientific notation, for axes whose values are very large or small.
+    scientific: bool,
+}
+
+impl TickFormat {
+    /// Format for an axis spanning `range` (finite, `start < end`) with
+    /// [`N_TICKS`] labelled ticks.
+    fn for_range(range: &Range<f64>) -> Self {
+        // The tick values the mesh will draw (same computation, same hint).
+        let ticks = RangedCoordf64::from(range.clone()).key_points(N_TICKS);
+        let step = match ticks.as_slice() {
+            [a, b, ..] if b > a => b - a,
+            // A single tick: about a tenth of the width (an underestimate
+            // only costs an extra digit).
+            _ => (range.end - range.start) / (N_TICKS + 1) as f64,
+        };
+        // The spacing is 1, 2 or 5 × 10^k up to rounding; the small offset
+        // keeps e.g. 0.999…9 in the decade of 1.
+        let step_exp = (step.log10() + 1e-6).floor().clamp(-400.0, 400.0) as i32;
+        let magnitude = range.start.abs().max(range.end.abs());
+        Self {
+            step_exp,
+            scientific: !(1e-3..1e5).contains(&magnitude),
+        }
+    }
+
+    /// Label text for the tick value `v`.
+    fn label(self, v: f64) -> String {
+        // Snap rounding noise at zero (e.g. -1e-17 would read as "-0.0").
+        let v = if v.abs() < 1e-6 * 10f64.powi(self.step_exp) {
+            0.0
+        } else {
+            v + 0.0 // turns -0.0 into 0.0
+        };
+        if self.scientific {
+            if v == 0.0 {
+                return "0".to_string();
+            }
+            let digits = (v.abs().log10().floor() as i32 - self.step_exp).clamp(0, 16) as usize;
+            format!("{v:.digits$e}")
+        } else {
+            let decimals = (-self.step_exp).clamp(0, 16) as usize;
+            format!("{v:.decimals$}")
+        }
     }
 }
 
@@ -175,8 +238,9 @@ fn finite_runs(points: &[(f64, f64)]) -> impl Iterator<Item = &[(f64, f64)]> {
 /// # Errors
 ///
 /// [`PlotError::NoData`] if no series has a finite point (nothing is
-/// written), otherwise [`PlotError::Draw`] if drawing or writing the file
-/// fails (e.g. its directory does not exist).
+/// written), [`PlotError::Font`] if the embedded font cannot be registered,
+/// and [`PlotError::Draw`] if drawing or writing the file fails (e.g. its
+/// directory does not exist).
 pub fn line_chart(
     path: &Path,
     title: &str,
@@ -200,16 +264,28 @@ pub fn line_chart(
     let root = BitMapBackend::new(path, (WIDTH, HEIGHT)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| draw_err(&e))?;
 
+    let (x_range, y_range) = (padded_range(x_min, x_max), padded_range(y_min, y_max));
+    let (x_ticks, y_ticks) = (
+        TickFormat::for_range(&x_range),
+        TickFormat::for_range(&y_range),
+    );
+    let x_tick_label = move |v: &f64| x_ticks.label(*v);
+    let y_tick_label = move |v: &f64| y_ticks.label(*v);
+
     let mut chart = ChartBuilder::on(&root)
         .caption(title, (FONT_FAMILY, 30))
         .margin(20)
         .x_label_area_size(60)
         .y_label_area_size(90)
-        .build_cartesian_2d(padded_range(x_min, x_max), padded_range(y_min, y_max))
+        .build_cartesian_2d(x_range, y_range)
         .map_err(|e| draw_err(&e))?;
 
     chart
         .configure_mesh()
+        .x_labels(N_TICKS)
+        .y_labels(N_TICKS)
+        .x_label_formatter(&x_tick_label)
+        .y_label_formatter(&y_tick_label)
         .x_desc(x_label)
         .y_desc(y_label)
         .label_style((FONT_FAMILY, 16))
@@ -441,6 +517,25 @@ mod tests {
             assert!(r.start < r.end, "{lo}..{hi} -> {r:?}");
             assert!((r.end - r.start).is_finite(), "{lo}..{hi} -> {r:?}");
         }
+    }
+
+    #[test]
+    fn tick_labels_keep_significant_digits() {
+        let f = TickFormat::for_range(&(-0.5..10.5)); // ticks every 1
+        assert_eq!(f.label(2.0), "2");
+        let f = TickFormat::for_range(&(-0.65..1.1)); // ticks every 0.2
+        assert_eq!(f.label(0.4), "0.4");
+        assert_eq!(f.label(-1e-17), "0.0");
+        assert_eq!(f.label(-0.0), "0.0");
+        let f = TickFormat::for_range(&(0.0..5e-7)); // ticks every 1e-7
+        assert_eq!(f.label(2e-7), "2e-7");
+        assert_eq!(f.label(0.0), "0");
+        let f = TickFormat::for_range(&(0.0..2.4e-6)); // ticks every 5e-7
+        assert_eq!(f.label(1.5e-6), "1.5e-6");
+        let f = TickFormat::for_range(&(0.0..5e7)); // ticks every 1e7
+        assert_eq!(f.label(4e7), "4e7");
+        let f = TickFormat::for_range(&(101_325.0..101_326.0)); // every 0.1
+        assert_eq!(f.label(101_325.5), "1.013255e5");
     }
 
     #[test]

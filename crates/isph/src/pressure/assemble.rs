@@ -21,7 +21,7 @@ use super::csr::Csr;
 use crate::kernel::Kernel;
 use crate::math::{par_rows_mut, prefix_sum, Real, Vector};
 use crate::neighbors::NeighborList;
-use crate::operators::{laplacian_coefficient, ma_weight, moment_inverse, DensityField};
+use crate::operators::{laplacian_coefficient, ma_weight, moment_inverse, Correction, DensityField};
 use crate::particles::{ParticleKind, Particles};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -68,8 +68,8 @@ pub struct AssemblyParams<const D: usize> {
     pub gravity: Vector<D>,
     /// Wall-row formulation.
     pub wall: WallCondition,
-    /// Near-singular guard `ε_M` of the corrected gradient [-].
-    pub epsilon: Real,
+    /// Corrected-gradient settings (guard `ε_M`, regularisation `η²`).
+    pub correction: Correction,
 }
 
 /// Reusable assembly buffers.
@@ -157,13 +157,13 @@ impl Assembly {
                 }
                 RowKind::Neumann => {
                     let include = |j: usize| particles.kind(j) != ParticleKind::Dummy;
-                    let minv = moment_inverse(js, geo, include, params.epsilon)
+                    let minv = moment_inverse(js, geo, include, params.correction)
                         .expect("row_kind checked the moment matrix");
                     let n_w = particles.normal[i];
                     let mut diag = 0.0;
                     for (k, (&j, g)) in js.iter().zip(geo).enumerate() {
                         let c = if include(j as usize) && g.w > 0.0 {
-                            n_w.dot(&(minv * ma_weight(g)))
+                            n_w.dot(&(minv * ma_weight(g, params.correction.eta2)))
                         } else {
                             0.0
                         };
@@ -218,20 +218,22 @@ fn row_kind<const D: usize>(
             if !wet {
                 return RowKind::Dirichlet;
             }
+            if particles.free_surface[i] {
+                return RowKind::Extrapolation;
+            }
             match params.wall {
                 WallCondition::LaplacianRow => RowKind::Laplacian,
                 WallCondition::Extrapolation => RowKind::Extrapolation,
-                WallCondition::NeumannGradient if particles.free_surface[i] => RowKind::Extrapolation,
                 WallCondition::NeumannGradient => {
                     let include = |j: usize| particles.kind(j) != ParticleKind::Dummy;
-                    let Some(minv) = moment_inverse(js, geo, include, params.epsilon) else {
+                    let Some(minv) = moment_inverse(js, geo, include, params.correction) else {
                         return RowKind::Extrapolation;
                     };
                     let n_w = particles.normal[i];
                     let (mut sum, mut abs) = (0.0, 0.0);
                     for (&j, g) in js.iter().zip(geo) {
                         if include(j as usize) && g.w > 0.0 {
-                            let c = n_w.dot(&(minv * ma_weight(g)));
+                            let c = n_w.dot(&(minv * ma_weight(g, params.correction.eta2)));
                             sum += c;
                             abs += c.abs();
                         }

@@ -1,0 +1,596 @@
+//! Case files (TOML): the schema with its defaults and units, loading with errors that name the
+//! file, line and field, and the translation into the library's geometry and parameters.
+
+use isph::free_surface::FreeSurface;
+use isph::math::{Real, Vector};
+use isph::operators::Gradient;
+use isph::pressure::assemble::WallCondition;
+use isph::pressure::solve::SolverParams;
+use isph::pressure::source::Source;
+use isph::shifting::Shifting;
+use isph::turbulence::Turbulence;
+use isph::probes::Probe;
+use isph::setup::{Aabb, FluidBlock, Geometry};
+use isph::simulation::{FailurePolicy, Method, OperatorDensity, Params};
+use isph::time_step::TimeStepParams;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// A whole case file. Every key is documented with its unit and default in the README.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Case {
+    /// Spatial dimension (2; 3 is reserved for the 3D runner).
+    pub dimension: usize,
+    /// Free text shown by `isph check` and in outputs.
+    #[serde(default)]
+    pub title: String,
+    /// Simulated end time [s].
+    pub end_time: Real,
+    /// Interval between outputs (VTK frames and probe rows) [s]. Default: end_time / 100.
+    pub output_interval: Option<Real>,
+    /// Fluid properties and gravity.
+    #[serde(default)]
+    pub fluid: FluidProps,
+    /// Particle resolution.
+    pub particles: ParticleSpec,
+    /// The tank (open-topped box).
+    pub tank: BoxSpec,
+    /// Fluid regions to fill (at least one).
+    pub fluid_region: Vec<RegionSpec>,
+    /// Time-step control.
+    #[serde(default)]
+    pub time: TimeSpec,
+    /// PPE solver settings.
+    #[serde(default)]
+    pub solver: SolverSpec,
+    /// Method choices.
+    #[serde(default)]
+    pub method: MethodSpec,
+    /// Output settings.
+    #[serde(default)]
+    pub output: OutputSpec,
+    /// Probes.
+    #[serde(default)]
+    pub probes: ProbeSpecs,
+}
+
+/// `[fluid]`: fluid properties and gravity.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FluidProps {
+    /// Rest density ρ0 [kg m⁻³]. Default 1000.
+    pub density: Real,
+    /// Kinematic viscosity ν [m² s⁻¹]. Default 1.0e-6 (water).
+    pub viscosity: Real,
+    /// Gravity vector g [m s⁻²]; the last axis is vertical. Default [0, −9.81].
+    pub gravity: Vec<Real>,
+}
+
+impl Default for FluidProps {
+    fn default() -> Self {
+        Self {
+            density: 1000.0,
+            viscosity: 1.0e-6,
+            gravity: vec![0.0, -9.81],
+        }
+    }
+}
+
+/// `[particles]`: resolution.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticleSpec {
+    /// Particle spacing Δx [m] (required).
+    pub spacing: Real,
+    /// Smoothing ratio h/Δx [-], in [1.0, 2.0]. Default 1.2.
+    #[serde(default = "default_smoothing_ratio")]
+    pub smoothing_ratio: Real,
+}
+
+fn default_smoothing_ratio() -> Real {
+    1.2
+}
+
+/// An axis-aligned box by its corners [m].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoxSpec {
+    /// Lower corner [m].
+    pub min: Vec<Real>,
+    /// Upper corner [m].
+    pub max: Vec<Real>,
+}
+
+/// `[[fluid_region]]`: a box of fluid.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RegionSpec {
+    /// Lower corner [m].
+    pub min: Vec<Real>,
+    /// Upper corner [m].
+    pub max: Vec<Real>,
+    /// Initial velocity [m s⁻¹]. Default zero.
+    pub velocity: Option<Vec<Real>>,
+}
+
+/// `[time]`: time-step control (method.md §10).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TimeSpec {
+    /// CFL coefficient C_CFL [-], in (0, 0.25]. Default 0.1 (Shao & Lo 2003).
+    pub cfl: Real,
+    /// Viscous coefficient C_ν [-]. Default 0.125 (Morris et al. 1997).
+    pub viscous: Real,
+    /// Body-force coefficient C_f [-]. Default 0.25.
+    pub force: Real,
+    /// Largest time step Δt_max [s]. Default 1e-3.
+    pub dt_max: Real,
+    /// Velocity scale u_ref [m s⁻¹] bounding u_max from below. Default √(g H) with H the height of
+    /// the tallest fluid region.
+    pub velocity_scale: Option<Real>,
+}
+
+impl Default for TimeSpec {
+    fn default() -> Self {
+        Self {
+            cfl: 0.1,
+            viscous: 0.125,
+            force: 0.25,
+            dt_max: 1e-3,
+            velocity_scale: None,
+        }
+    }
+}
+
+/// `[solver]`: PPE solve.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SolverSpec {
+    /// Relative residual tolerance ‖b − Ax‖/‖b‖ [-], in (0, 0.1]. Default 1e-7.
+    pub rel_tol: Real,
+    /// Absolute residual floor (row-scaled system) [Pa]. Default 1e-9.
+    pub abs_tol: Real,
+    /// Iteration cap. Default 2000.
+    pub max_iters: usize,
+    /// `"warn"` (report and go on) or `"stop"` (stop with a diagnosis) when the cap is reached.
+    pub on_failure: FailurePolicy,
+}
+
+impl Default for SolverSpec {
+    fn default() -> Self {
+        Self {
+            rel_tol: 1e-7,
+            abs_tol: 1e-9,
+            max_iters: 2000,
+            on_failure: FailurePolicy::Warn,
+        }
+    }
+}
+
+/// `[method]`: numerical method choices (docs/theory.md).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MethodSpec {
+    /// PPE source: `{ mixed = { alpha = 0.05 } }` (default), `"divergence_free"`, `"density_invariant"`.
+    pub source: Source,
+    /// Pressure gradient: `"corrected_ma2008"` (default) or `"standard_sph"`.
+    pub gradient: Gradient,
+    /// Guard ε_M of the corrected gradient [-], in (0, 1). Default 0.01.
+    pub moment_guard: Real,
+    /// Free surface: `{ mixed = { beta1 = 0.85, beta2 = 0.97, gamma_f = 0.1 } }` (default) or
+    /// `{ density_only = { threshold = 0.99 } }`.
+    pub free_surface: FreeSurface,
+    /// Wall rows: `"neumann_gradient"` (default), `"extrapolation"`, `"laplacian_row"`.
+    pub wall_condition: WallCondition,
+    /// Density in the Laplacian and the corrector: `"rest"` (default) or `"predicted"`.
+    pub density: OperatorDensity,
+    /// Particle shifting: `{ lind2012 = { a = 0.5, r = 0.2, n = 4, div_r_threshold = 1.5,
+    /// max_shift = 0.2 } }` (default) or `"none"`.
+    pub shifting: Shifting,
+    /// Turbulence: `{ sps = { smagorinsky = 0.12 } }` (default; Shao & Lo 2003) or `"none"`.
+    pub turbulence: Turbulence,
+    /// Re-order fluid particles by cell every this many steps (0 = never). Default 50.
+    pub reorder_interval: usize,
+}
+
+impl Default for MethodSpec {
+    fn default() -> Self {
+        Self {
+            source: Source::default(),
+            gradient: Gradient::default(),
+            moment_guard: 0.01,
+            free_surface: FreeSurface::default(),
+            wall_condition: WallCondition::default(),
+            density: OperatorDensity::default(),
+            shifting: Shifting::default(),
+            turbulence: Turbulence::default(),
+            reorder_interval: 50,
+        }
+    }
+}
+
+/// `[output]`: what is written.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputSpec {
+    /// Write VTK particle frames (`particles_NNNNN.vtu` and `particles.pvd`). Default true.
+    pub vtk: bool,
+    /// Include boundary (wall and dummy) particles in the VTK frames. Default true.
+    pub vtk_boundary: bool,
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        Self {
+            vtk: true,
+            vtk_boundary: true,
+        }
+    }
+}
+
+/// `[probes]`: measurement points, each a column of `probes.csv` headed by its name.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct ProbeSpecs {
+    /// `[[probes.pressure]]`: pressure [Pa] at a point.
+    pub pressure: Vec<PressureProbe>,
+    /// `[[probes.elevation]]`: free-surface elevation [m] at a horizontal station.
+    pub elevation: Vec<ElevationProbe>,
+    /// `[[probes.front]]`: surge-front position [m].
+    pub front: Vec<FrontProbe>,
+}
+
+/// A pressure probe.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PressureProbe {
+    /// Column name in `probes.csv`.
+    pub name: String,
+    /// Point [m]; inside the tank (faces included).
+    pub position: Vec<Real>,
+}
+
+/// A free-surface elevation gauge.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ElevationProbe {
+    /// Column name in `probes.csv`.
+    pub name: String,
+    /// Horizontal coordinate(s) of the station [m] (D − 1 values); inside the tank.
+    pub x: Vec<Real>,
+}
+
+/// A surge-front tracker (furthest fluid along the first axis).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrontProbe {
+    /// Column name in `probes.csv`.
+    pub name: String,
+    /// Only fluid below this height counts [m]. Default: tank bottom + a tenth of the tallest
+    /// fluid region.
+    pub max_height: Option<Real>,
+    /// Minimum fluid neighbours of a counted particle (ignores droplets). Default 3.
+    #[serde(default = "default_min_neighbors")]
+    pub min_neighbors: usize,
+    /// Compare with Martin & Moyce (1952): give the column width a [m] and the back wall position
+    /// [m]; the run then writes `<name>_martin_moyce.png` and `<name>_martin_moyce.csv`.
+    pub martin_moyce: Option<MartinMoyce>,
+}
+
+fn default_min_neighbors() -> usize {
+    3
+}
+
+/// Normalisation of a front against Martin & Moyce (1952): `Z = (x − wall)/a`, `T = t√(2g/a)`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MartinMoyce {
+    /// Column width a [m].
+    pub column_width: Real,
+    /// Position of the back wall the front is measured from [m].
+    pub wall: Real,
+}
+
+/// A case-file error: which file, line and field, and what is allowed.
+#[derive(Debug, thiserror::Error)]
+pub enum CaseError {
+    /// The file could not be read.
+    #[error("{file}: cannot read the case file: {source}")]
+    Io {
+        /// Path of the file.
+        file: PathBuf,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// TOML syntax, unknown key, wrong type or missing key.
+    #[error("{file}:{line}:{column}: {message}")]
+    Parse {
+        /// Path of the file.
+        file: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// What the parser said (it names the key and the expected type or the valid keys).
+        message: String,
+    },
+    /// A value outside its allowed range, or an inconsistent case.
+    #[error("{file}:{line}: field `{field}`: {message}")]
+    Invalid {
+        /// Path of the file.
+        file: PathBuf,
+        /// 1-based line of the field (or of its table).
+        line: usize,
+        /// Dotted path of the field.
+        field: String,
+        /// What is wrong and what is allowed.
+        message: String,
+    },
+}
+
+/// A loaded and checked case, with its source text.
+#[derive(Clone, Debug)]
+pub struct LoadedCase {
+    /// The case, with defaults filled in.
+    pub case: Case,
+    /// Where it came from (`<embedded>` for the default case).
+    pub file: PathBuf,
+    /// Short name (file stem), used for the default output folder.
+    pub name: String,
+}
+
+/// The embedded default case: the Martin & Moyce (1952) dam break (`cases/dam_break_2d.toml`).
+pub const DEFAULT_CASE: &str = include_str!("../../../cases/dam_break_2d.toml");
+
+/// Reads and checks a case file.
+pub fn load(path: &Path) -> Result<LoadedCase, CaseError> {
+    let text = std::fs::read_to_string(path).map_err(|source| CaseError::Io {
+        file: path.to_path_buf(),
+        source,
+    })?;
+    let name = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "case".into());
+    parse(&text, path, &name)
+}
+
+/// Parses and checks case text; `file` is used in messages only.
+pub fn parse(text: &str, file: &Path, name: &str) -> Result<LoadedCase, CaseError> {
+    let case: Case = toml::from_str(text).map_err(|e| {
+        let (line, column) = e
+            .span()
+            .map(|s| line_column(text, s.start))
+            .unwrap_or((1, 1));
+        CaseError::Parse {
+            file: file.to_path_buf(),
+            line,
+            column,
+            message: e.message().trim().to_string(),
+        }
+    })?;
+    let loaded = LoadedCase {
+        case,
+        file: file.to_path_buf(),
+        name: name.to_string(),
+    };
+    crate::check::validate(&loaded, text)?;
+    Ok(loaded)
+}
+
+/// 1-based line and column of byte offset `at` in `text`.
+pub fn line_column(text: &str, at: usize) -> (usize, usize) {
+    let before = &text[..at.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}
+
+/// 1-based line of a dotted field path (`tank.max`, `fluid_region.0.min`, `probes.front.1.name`)
+/// in the TOML source: the line of the deepest part of the path that is present (a defaulted
+/// field points at its table, or line 1).
+pub fn field_line(text: &str, path: &str) -> usize {
+    use toml::de::{DeTable, DeValue};
+    let Ok(root) = DeTable::parse(text) else {
+        return 1;
+    };
+    let mut line = 1;
+    let mut table: Option<&DeTable<'_>> = Some(root.get_ref());
+    let mut value: Option<&toml::Spanned<DeValue<'_>>> = None;
+    for part in path.split('.') {
+        let next = if let Some(t) = table {
+            t.iter()
+                .find(|(k, _)| k.get_ref().as_ref() == part)
+                .map(|(k, v)| {
+                    line = line_column(text, k.span().start).0;
+                    v
+                })
+        } else if let (Some(v), Ok(index)) = (value, part.parse::<usize>()) {
+            match v.get_ref() {
+                DeValue::Array(items) => items.get(index).inspect(|item| {
+                    line = line_column(text, item.span().start).0;
+                }),
+                _ => None,
+            }
+        } else {
+            None
+        };
+        let Some(v) = next else { break };
+        value = Some(v);
+        table = match v.get_ref() {
+            DeValue::Table(t) => Some(t),
+            _ => None,
+        };
+    }
+    line
+}
+
+/// What the library needs to run a case in `D` dimensions.
+pub struct Resolved<const D: usize> {
+    /// Geometry to fill.
+    pub geometry: Geometry<D>,
+    /// Simulation parameters.
+    pub params: Params<D>,
+    /// Probes with their names, in `probes.csv` column order.
+    pub probes: Vec<(String, Probe<D>)>,
+    /// Output interval [s].
+    pub output_interval: Real,
+}
+
+/// A `D`-vector from a checked case slice (lengths were validated).
+pub fn vector<const D: usize>(v: &[Real]) -> Vector<D> {
+    Vector::<D>::from_fn(|c, _| v[c])
+}
+
+impl Case {
+    /// Output interval with its default [s].
+    pub fn output_interval(&self) -> Real {
+        self.output_interval.unwrap_or(self.end_time / 100.0)
+    }
+
+    /// Height of the tallest fluid region [m] (the depth scale H_ref).
+    pub fn depth_scale(&self) -> Real {
+        let d = self.dimension;
+        self.fluid_region
+            .iter()
+            .map(|r| r.max[d - 1] - self.tank.min[d - 1].max(r.min[d - 1]))
+            .fold(0.0, Real::max)
+    }
+
+    /// Default height below which a front tracker counts fluid: a tenth of the tallest fluid
+    /// region above the tank bottom [m].
+    pub fn default_front_height(&self) -> Real {
+        self.tank.min[self.dimension - 1] + 0.1 * self.depth_scale()
+    }
+
+    /// Translates the checked case into library types.
+    pub fn resolve<const D: usize>(&self) -> Resolved<D> {
+        let dx = self.particles.spacing;
+        let h = self.particles.smoothing_ratio * dx;
+        let tank = Aabb {
+            min: vector::<D>(&self.tank.min),
+            max: vector::<D>(&self.tank.max),
+        };
+        let gravity = vector::<D>(&self.fluid.gravity);
+        let geometry = Geometry {
+            spacing: dx,
+            tank,
+            dummy_layers: (2.0 * h / dx - 1e-9).ceil() as usize,
+            fluid: self
+                .fluid_region
+                .iter()
+                .map(|r| FluidBlock {
+                    region: Aabb {
+                        min: vector::<D>(&r.min),
+                        max: vector::<D>(&r.max),
+                    },
+                    velocity: r
+                        .velocity
+                        .as_deref()
+                        .map_or(Vector::<D>::zeros(), vector::<D>),
+                })
+                .collect(),
+        };
+        let extent = tank.max - tank.min;
+        let mut domain = Aabb {
+            min: tank.min - Vector::<D>::repeat(4.0 * h),
+            max: tank.max + Vector::<D>::repeat(4.0 * h),
+        };
+        domain.max[D - 1] = tank.max[D - 1] + extent[D - 1].max(extent.max());
+        let t = &self.time;
+        let params = Params {
+            rest_density: self.fluid.density,
+            viscosity: self.fluid.viscosity,
+            gravity,
+            spacing: dx,
+            smoothing_length: h,
+            method: Method {
+                source: self.method.source,
+                gradient: self.method.gradient,
+                moment_guard: self.method.moment_guard,
+                free_surface: self.method.free_surface,
+                wall: self.method.wall_condition,
+                density: self.method.density,
+                shifting: self.method.shifting,
+                turbulence: self.method.turbulence,
+            },
+            solver: SolverParams {
+                rel_tol: self.solver.rel_tol,
+                abs_tol: self.solver.abs_tol,
+                max_iters: self.solver.max_iters,
+            },
+            on_solver_failure: self.solver.on_failure,
+            time_step: TimeStepParams {
+                cfl: t.cfl,
+                viscous: t.viscous,
+                force: t.force,
+                dt_max: t.dt_max,
+                velocity_scale: t
+                    .velocity_scale
+                    .unwrap_or_else(|| (gravity.norm() * self.depth_scale()).sqrt()),
+            },
+            reorder_interval: self.method.reorder_interval,
+            domain,
+        };
+        let mut probes = Vec::new();
+        for p in &self.probes.pressure {
+            probes.push((
+                p.name.clone(),
+                Probe::Pressure {
+                    position: vector::<D>(&p.position),
+                },
+            ));
+        }
+        for p in &self.probes.elevation {
+            let mut station = Vector::<D>::zeros();
+            for (c, x) in p.x.iter().enumerate() {
+                station[c] = *x;
+            }
+            probes.push((
+                p.name.clone(),
+                Probe::Elevation {
+                    station,
+                    bottom: tank.min[D - 1],
+                },
+            ));
+        }
+        for p in &self.probes.front {
+            probes.push((
+                p.name.clone(),
+                Probe::Front {
+                    max_height: p.max_height.unwrap_or_else(|| self.default_front_height()),
+                    min_neighbors: p.min_neighbors,
+                },
+            ));
+        }
+        Resolved {
+            geometry,
+            params,
+            probes,
+            output_interval: self.output_interval(),
+        }
+    }
+
+    /// The case with every default written out, as TOML (`case.resolved.toml`).
+    pub fn resolved_toml(&self) -> String {
+        let mut full = self.clone();
+        full.output_interval = Some(self.output_interval());
+        full.time.velocity_scale = Some(
+            self.time
+                .velocity_scale
+                .unwrap_or_else(|| (norm(&self.fluid.gravity) * self.depth_scale()).sqrt()),
+        );
+        for f in &mut full.probes.front {
+            f.max_height = Some(f.max_height.unwrap_or_else(|| self.default_front_height()));
+        }
+        for r in &mut full.fluid_region {
+            r.velocity = Some(r.velocity.clone().unwrap_or_else(|| vec![0.0; self.dimension]));
+        }
+        toml::to_string_pretty(&full).unwrap_or_else(|e| format!("# could not serialise the case: {e}\n"))
+    }
+}
+
+fn norm(v: &[Real]) -> Real {
+    v.iter().map(|x| x * x).sum::<Real>().sqrt()
+}

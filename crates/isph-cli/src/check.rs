@@ -1,0 +1,260 @@
+//! Case validation (every range check, with the field's line) and the `isph check` summary.
+
+use crate::case::{field_line, CaseError, LoadedCase};
+use isph::free_surface::FreeSurface;
+use isph::math::Real;
+use isph::pressure::source::Source;
+use std::fmt::Write;
+
+/// Fewest particles allowed across a fluid region or the tank along any axis.
+pub const MIN_PARTICLES_ACROSS: Real = 4.0;
+
+/// Checks every value of a parsed case against its allowed range and the geometry for
+/// consistency. The first problem is returned, with the line of the offending field.
+pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
+    let c = &loaded.case;
+    let fail = |field: &str, message: String| CaseError::Invalid {
+        file: loaded.file.clone(),
+        line: field_line(text, field),
+        field: field.to_string(),
+        message,
+    };
+    let positive = |field: &str, v: Real| {
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err(fail(field, format!("must be a positive finite number, got {v}")))
+        }
+    };
+    let in_range = |field: &str, v: Real, lo: Real, hi: Real| {
+        if v.is_finite() && v >= lo && v <= hi {
+            Ok(())
+        } else {
+            Err(fail(field, format!("must lie in [{lo}, {hi}], got {v}")))
+        }
+    };
+    if c.dimension != 2 {
+        return Err(fail(
+            "dimension",
+            format!("must be 2 (the 3D runner is not available yet), got {}", c.dimension),
+        ));
+    }
+    let d = c.dimension;
+    let vector = |field: &str, v: &[Real]| {
+        if v.len() != d {
+            Err(fail(field, format!("must have {d} components (one per axis), got {}", v.len())))
+        } else if v.iter().any(|x| !x.is_finite()) {
+            Err(fail(field, "components must be finite numbers".into()))
+        } else {
+            Ok(())
+        }
+    };
+    positive("end_time", c.end_time)?;
+    if let Some(dt) = c.output_interval {
+        in_range("output_interval", dt, Real::MIN_POSITIVE, c.end_time)?;
+    }
+    positive("fluid.density", c.fluid.density)?;
+    in_range("fluid.viscosity", c.fluid.viscosity, 0.0, 1.0)?;
+    vector("fluid.gravity", &c.fluid.gravity)?;
+    let dx = c.particles.spacing;
+    positive("particles.spacing", dx)?;
+    in_range("particles.smoothing_ratio", c.particles.smoothing_ratio, 1.0, 2.0)?;
+    vector("tank.min", &c.tank.min)?;
+    vector("tank.max", &c.tank.max)?;
+    for k in 0..d {
+        let extent = c.tank.max[k] - c.tank.min[k];
+        if extent < MIN_PARTICLES_ACROSS * dx {
+            return Err(fail(
+                "tank.max",
+                format!(
+                    "the tank must be at least {MIN_PARTICLES_ACROSS} particle spacings ({} m) long on axis {k}, got {extent} m",
+                    MIN_PARTICLES_ACROSS * dx
+                ),
+            ));
+        }
+        let cells = extent / dx;
+        if (cells - cells.round()).abs() > 1e-6 * cells.max(1.0) {
+            return Err(fail(
+                "tank.max",
+                format!(
+                    "the tank extent on axis {k} ({extent} m) must be a whole number of particle spacings (Δx = {dx} m): {cells:.4} spacings"
+                ),
+            ));
+        }
+    }
+    if c.fluid_region.is_empty() {
+        return Err(fail("fluid_region", "at least one [[fluid_region]] is required".into()));
+    }
+    let tol = 1e-9 * dx;
+    for (r, region) in c.fluid_region.iter().enumerate() {
+        let field = |name: &str| format!("fluid_region.{r}.{name}");
+        vector(&field("min"), &region.min)?;
+        vector(&field("max"), &region.max)?;
+        if let Some(v) = &region.velocity {
+            vector(&field("velocity"), v)?;
+        }
+        for k in 0..d {
+            if region.min[k] < c.tank.min[k] - tol || region.max[k] > c.tank.max[k] + tol {
+                return Err(fail(
+                    &field(if region.min[k] < c.tank.min[k] - tol { "min" } else { "max" }),
+                    format!(
+                        "the fluid region must lie inside the tank: on axis {k} it spans [{}, {}] m, the tank [{}, {}] m",
+                        region.min[k], region.max[k], c.tank.min[k], c.tank.max[k]
+                    ),
+                ));
+            }
+            let across = (region.max[k] - region.min[k]) / dx;
+            if across < MIN_PARTICLES_ACROSS {
+                return Err(fail(
+                    &field("max"),
+                    format!(
+                        "the fluid region is {across:.2} particle spacings across on axis {k}; at least {MIN_PARTICLES_ACROSS} are needed (reduce particles.spacing)"
+                    ),
+                ));
+            }
+        }
+    }
+    let t = &c.time;
+    in_range("time.cfl", t.cfl, 1e-4, 0.25)?;
+    in_range("time.viscous", t.viscous, 1e-4, 0.5)?;
+    in_range("time.force", t.force, 1e-4, 1.0)?;
+    positive("time.dt_max", t.dt_max)?;
+    if let Some(u) = t.velocity_scale {
+        positive("time.velocity_scale", u)?;
+    }
+    let s = &c.solver;
+    in_range("solver.rel_tol", s.rel_tol, 1e-15, 0.1)?;
+    in_range("solver.abs_tol", s.abs_tol, 0.0, 1e6)?;
+    if s.max_iters == 0 {
+        return Err(fail("solver.max_iters", "must be at least 1".into()));
+    }
+    let m = &c.method;
+    if let Source::Mixed { alpha } = m.source {
+        in_range("method.source.mixed.alpha", alpha, 0.0, 1.0)?;
+    }
+    in_range("method.moment_guard", m.moment_guard, 1e-8, 0.999)?;
+    match m.free_surface {
+        FreeSurface::Mixed {
+            beta1,
+            beta2,
+            gamma_f,
+        } => {
+            in_range("method.free_surface.mixed.beta1", beta1, 0.1, 1.0)?;
+            in_range("method.free_surface.mixed.beta2", beta2, beta1, 1.2)?;
+            in_range("method.free_surface.mixed.gamma_f", gamma_f, 1e-3, 1.0)?;
+        }
+        FreeSurface::DensityOnly { threshold } => {
+            in_range("method.free_surface.density_only.threshold", threshold, 0.1, 1.2)?;
+        }
+    }
+    let inside = |p: &[Real]| (0..d).all(|k| p[k] >= c.tank.min[k] - tol && p[k] <= c.tank.max[k] + tol);
+    let mut names: Vec<(&str, String)> = Vec::new();
+    for (k, p) in c.probes.pressure.iter().enumerate() {
+        let field = format!("probes.pressure.{k}");
+        vector(&format!("{field}.position"), &p.position)?;
+        if !inside(&p.position) {
+            return Err(fail(
+                &format!("{field}.position"),
+                format!("the probe at {:?} m lies outside the tank {:?} to {:?} m", p.position, c.tank.min, c.tank.max),
+            ));
+        }
+        names.push((&p.name, format!("{field}.name")));
+    }
+    for (k, p) in c.probes.elevation.iter().enumerate() {
+        let field = format!("probes.elevation.{k}");
+        if p.x.len() != d - 1 {
+            return Err(fail(&format!("{field}.x"), format!("must have {} component(s), got {}", d - 1, p.x.len())));
+        }
+        if (0..d - 1).any(|a| !(p.x[a] >= c.tank.min[a] - tol && p.x[a] <= c.tank.max[a] + tol)) {
+            return Err(fail(&format!("{field}.x"), format!("the station {:?} m lies outside the tank", p.x)));
+        }
+        names.push((&p.name, format!("{field}.name")));
+    }
+    for (k, p) in c.probes.front.iter().enumerate() {
+        let field = format!("probes.front.{k}");
+        if let Some(hm) = p.max_height {
+            in_range(&format!("{field}.max_height"), hm, c.tank.min[d - 1], c.tank.max[d - 1])?;
+        }
+        if let Some(mm) = &p.martin_moyce {
+            positive(&format!("{field}.martin_moyce.column_width"), mm.column_width)?;
+            in_range(&format!("{field}.martin_moyce.wall"), mm.wall, c.tank.min[0] - tol, c.tank.max[0])?;
+        }
+        names.push((&p.name, format!("{field}.name")));
+    }
+    for (k, (name, field)) in names.iter().enumerate() {
+        let ok = !name.is_empty()
+            && *name != "time"
+            && name.chars().all(|ch| ch.is_ascii_alphanumeric() || ch == '_' || ch == '-');
+        if !ok {
+            return Err(fail(field, format!("probe names must be non-empty, made of letters, digits, '_' or '-', and not `time`; got {name:?}")));
+        }
+        if names[..k].iter().any(|(other, _)| other == name) {
+            return Err(fail(field, format!("probe name {name:?} is used twice")));
+        }
+    }
+    Ok(())
+}
+
+/// What `isph check` prints: particle counts by kind, kernel support, initial Δt, memory.
+pub fn summary(loaded: &LoadedCase) -> String {
+    let c = &loaded.case;
+    let resolved = c.resolve::<2>();
+    let particles = isph::setup::build(&resolved.geometry, c.fluid.density);
+    let p = &resolved.params;
+    let h = p.smoothing_length;
+    let support_particles = std::f64::consts::PI * (2.0 * h / p.spacing).powi(2);
+    let dt0 = p
+        .time_step
+        .select(h, 0.0, p.viscosity, p.gravity.norm());
+    let n = particles.len();
+    let mut s = String::new();
+    let _ = writeln!(s, "case        {} ({})", loaded.name, loaded.file.display());
+    if !c.title.is_empty() {
+        let _ = writeln!(s, "title       {}", c.title);
+    }
+    let _ = writeln!(s, "dimension   {}", c.dimension);
+    let _ = writeln!(
+        s,
+        "particles   {} fluid, {} wall, {} dummy ({} in all)",
+        particles.fluid().len(),
+        particles.walls().len(),
+        particles.dummies().len(),
+        n
+    );
+    let _ = writeln!(
+        s,
+        "resolution  Δx = {} m, h = {:.4e} m (h/Δx = {}), kernel support ≈ {:.0} particles, {} dummy layers",
+        p.spacing,
+        h,
+        c.particles.smoothing_ratio,
+        support_particles,
+        resolved.geometry.dummy_layers
+    );
+    let _ = writeln!(
+        s,
+        "time        end {} s, output every {} s, initial Δt ≈ {:.3e} s ({:?} limit, u_ref = {:.3} m/s) → ≈ {:.0} steps",
+        c.end_time,
+        resolved.output_interval,
+        dt0.dt,
+        dt0.limit,
+        p.time_step.velocity_scale,
+        c.end_time / dt0.dt
+    );
+    let _ = writeln!(
+        s,
+        "method      source {:?}, gradient {:?}, wall {:?}, free surface {:?}",
+        c.method.source, c.method.gradient, c.method.wall_condition, c.method.free_surface
+    );
+    let _ = writeln!(s, "memory      ≈ {:.1} MiB (estimate)", estimated_bytes(n, support_particles) / 1048576.0);
+    let _ = writeln!(s, "probes      {}", resolved.probes.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>().join(", "));
+    s
+}
+
+/// Rough memory estimate [bytes]: particle arrays, the neighbour list with a search radius of
+/// 2.5 h (pairs of 36 bytes), and the PPE matrix (12 bytes per entry) with the solver vectors.
+fn estimated_bytes(n: usize, support_particles: Real) -> Real {
+    let per_particle = 8.0 * 16.0 * 2.0 + 8.0 * 8.0;
+    let pairs = support_particles * (2.5f64 / 2.0).powi(2);
+    let per_pair = 36.0 + 12.0;
+    n as Real * (per_particle + pairs * per_pair + 10.0 * 8.0)
+}

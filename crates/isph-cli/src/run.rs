@@ -1,0 +1,348 @@
+//! The run loop: steps a case to its end time and writes its outputs (VTK frames and `.pvd`,
+//! `probes.csv`, `diagnostics.csv`, `case.resolved.toml`, front plots), with progress reporting.
+
+use crate::case::LoadedCase;
+use crate::output::plot::{line_chart, Series, Style};
+use crate::output::vtk::{write_vtu, PointArray, PvdCollection};
+use crate::reference;
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use isph::math::Real;
+use isph::probes::Probe;
+use isph::simulation::{Simulation, StepReport};
+use std::fs::File;
+use std::io::{BufWriter, IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// How progress is shown.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Progress {
+    /// A progress bar on a terminal, plain periodic lines otherwise.
+    Auto,
+    /// Nothing.
+    Quiet,
+}
+
+/// Options of one run.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Output folder (created if missing).
+    pub out_dir: PathBuf,
+    /// Progress reporting.
+    pub progress: Progress,
+}
+
+/// What a finished run measured.
+#[derive(Clone, Debug)]
+pub struct RunSummary {
+    /// Steps taken.
+    pub steps: usize,
+    /// Fluid particles.
+    pub n_fluid: usize,
+    /// All particles.
+    pub n_particles: usize,
+    /// Wall-clock time of the stepping loop [s].
+    pub wall_seconds: Real,
+    /// Steps whose PPE solve missed its tolerance.
+    pub unconverged_steps: usize,
+    /// Probe names, in column order.
+    pub probe_names: Vec<String>,
+    /// Probe rows: output time [s] and one value per probe.
+    pub probe_rows: Vec<(Real, Vec<Real>)>,
+}
+
+impl RunSummary {
+    /// The time series of one probe, by name.
+    pub fn series(&self, name: &str) -> Option<Vec<(Real, Real)>> {
+        let k = self.probe_names.iter().position(|n| n == name)?;
+        Some(self.probe_rows.iter().map(|(t, v)| (*t, v[k])).collect())
+    }
+}
+
+struct Outputs {
+    dir: PathBuf,
+    pvd: Option<PvdCollection>,
+    probes: BufWriter<File>,
+    diagnostics: BufWriter<File>,
+    frame: usize,
+    with_boundary: bool,
+}
+
+fn create(path: &Path) -> Result<BufWriter<File>> {
+    Ok(BufWriter::new(
+        File::create(path).with_context(|| format!("cannot create {}", path.display()))?,
+    ))
+}
+
+impl Outputs {
+    fn open(loaded: &LoadedCase, dir: &Path, probe_names: &[String]) -> Result<Self> {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create the output folder {}", dir.display()))?;
+        std::fs::write(dir.join("case.resolved.toml"), loaded.case.resolved_toml())
+            .with_context(|| format!("cannot write {}", dir.join("case.resolved.toml").display()))?;
+        let mut probes = create(&dir.join("probes.csv"))?;
+        write!(probes, "time")?;
+        for n in probe_names {
+            write!(probes, ",{n}")?;
+        }
+        writeln!(probes)?;
+        let mut diagnostics = create(&dir.join("diagnostics.csv"))?;
+        writeln!(
+            diagnostics,
+            "time,dt,dt_limit,ppe_iterations,ppe_residual,ppe_converged,kinetic_energy,potential_energy,max_speed,min_pressure,max_pressure,n_particles,n_free_surface,n_gradient_fallbacks,n_wall_corrections,max_shift,max_divergence,max_density_error"
+        )?;
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            pvd: loaded.case.output.vtk.then(|| PvdCollection::new(dir.join("particles.pvd"))),
+            probes,
+            diagnostics,
+            frame: 0,
+            with_boundary: loaded.case.output.vtk_boundary,
+        })
+    }
+
+    fn frame(&mut self, sim: &Simulation<2>, probes: &[(String, Probe<2>)], summary: &mut RunSummary) -> Result<()> {
+        let values: Vec<Real> = probes.iter().map(|(_, p)| p.sample(sim)).collect();
+        write!(self.probes, "{}", sim.time)?;
+        for v in &values {
+            write!(self.probes, ",{v}")?;
+        }
+        writeln!(self.probes)?;
+        self.probes.flush()?;
+        summary.probe_rows.push((sim.time, values));
+        if self.pvd.is_some() {
+            let name = format!("particles_{:05}.vtu", self.frame);
+            self.write_vtk(sim, &name)?;
+            if let Some(pvd) = &mut self.pvd {
+                pvd.push(sim.time, &name)
+                    .with_context(|| format!("cannot update {}", self.dir.join("particles.pvd").display()))?;
+            }
+        }
+        self.frame += 1;
+        Ok(())
+    }
+
+    fn write_vtk(&self, sim: &Simulation<2>, name: &str) -> Result<()> {
+        let p = &sim.particles;
+        let range = if self.with_boundary { 0..p.len() } else { p.fluid() };
+        let points: Vec<[f64; 3]> = range.clone().map(|i| [p.position[i][0], p.position[i][1], 0.0]).collect();
+        let velocity: Vec<f64> = range.clone().flat_map(|i| [p.velocity[i][0], p.velocity[i][1], 0.0]).collect();
+        let pressure: Vec<f64> = p.pressure[range.clone()].to_vec();
+        let density: Vec<f64> = p.density[range.clone()].to_vec();
+        let kind: Vec<i32> = range.clone().map(|i| p.kind(i).code()).collect();
+        let surface: Vec<u8> = range.clone().map(|i| u8::from(p.free_surface[i])).collect();
+        let id: Vec<u64> = p.id[range].to_vec();
+        let path = self.dir.join(name);
+        write_vtu(
+            &path,
+            &points,
+            &[
+                PointArray::F64 { name: "velocity", components: 3, data: &velocity },
+                PointArray::F64 { name: "pressure", components: 1, data: &pressure },
+                PointArray::F64 { name: "density", components: 1, data: &density },
+                PointArray::I32 { name: "kind", data: &kind },
+                PointArray::U8 { name: "free_surface", data: &surface },
+                PointArray::U64 { name: "id", data: &id },
+            ],
+        )
+        .with_context(|| format!("cannot write {}", path.display()))
+    }
+
+    fn diagnostics(&mut self, sim: &Simulation<2>, r: &StepReport) -> Result<()> {
+        let p = &sim.particles;
+        let (ke, pe) = sim.energies();
+        let f = p.fluid();
+        let max_speed = f.clone().map(|i| p.velocity[i].norm()).fold(0.0, Real::max);
+        let (pmin, pmax) = f
+            .map(|i| p.pressure[i])
+            .fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+        writeln!(
+            self.diagnostics,
+            "{},{:e},{:?},{},{:e},{},{:e},{:e},{:e},{:e},{:e},{},{},{},{},{:e},{:e},{:e}",
+            sim.time,
+            r.dt,
+            r.dt_limit,
+            r.ppe_iterations,
+            r.ppe_residual,
+            r.ppe_converged,
+            ke,
+            pe,
+            max_speed,
+            pmin,
+            pmax,
+            p.len(),
+            r.n_free_surface,
+            r.n_gradient_fallbacks,
+            r.n_wall_corrections,
+            r.max_shift,
+            r.max_divergence,
+            r.max_density_error
+        )?;
+        Ok(())
+    }
+
+    fn flush(&mut self) -> Result<()> {
+        self.probes.flush()?;
+        self.diagnostics.flush()?;
+        Ok(())
+    }
+}
+
+struct Reporter {
+    bar: Option<ProgressBar>,
+    plain: bool,
+    next_plain: Real,
+    start: Instant,
+}
+
+impl Reporter {
+    fn new(progress: Progress, end: Real) -> Self {
+        let terminal = std::io::stderr().is_terminal();
+        let bar = (progress == Progress::Auto && terminal).then(|| {
+            let bar = ProgressBar::new(1000);
+            bar.set_style(
+                ProgressStyle::with_template("{bar:30} {percent:>3}% {msg} [{elapsed_precise} < {eta_precise}]")
+                    .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            );
+            bar
+        });
+        let _ = end;
+        Self {
+            bar,
+            plain: progress == Progress::Auto && !terminal,
+            next_plain: 0.0,
+            start: Instant::now(),
+        }
+    }
+
+    fn update(&mut self, sim: &Simulation<2>, r: &StepReport, end: Real) {
+        let fraction = (sim.time / end).clamp(0.0, 1.0);
+        let msg = format!("t = {:.4} s, Δt = {:.2e} s, PPE {} it", sim.time, r.dt, r.ppe_iterations);
+        if let Some(bar) = &self.bar {
+            bar.set_position((fraction * 1000.0) as u64);
+            bar.set_message(msg);
+        } else if self.plain && fraction >= self.next_plain {
+            let elapsed = self.start.elapsed().as_secs_f64();
+            let eta = if fraction > 0.0 { elapsed * (1.0 - fraction) / fraction } else { 0.0 };
+            eprintln!("{:5.1}% {msg}, step {}, elapsed {elapsed:.1} s, ETA {eta:.1} s", 100.0 * fraction, sim.steps);
+            self.next_plain += 0.1;
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+/// Runs a checked 2D case to its end time, writing every output under `options.out_dir`.
+///
+/// If a step fails, the outputs written so far are kept, the failing state is written to
+/// `failed.vtu`, and the error says what happened and where the files are.
+pub fn run(loaded: &LoadedCase, options: &RunOptions) -> Result<RunSummary> {
+    let case = &loaded.case;
+    let resolved = case.resolve::<2>();
+    let particles = isph::setup::build(&resolved.geometry, case.fluid.density);
+    let mut sim = Simulation::new(resolved.params, particles);
+    let probe_names: Vec<String> = resolved.probes.iter().map(|(n, _)| n.clone()).collect();
+    let mut summary = RunSummary {
+        steps: 0,
+        n_fluid: sim.particles.fluid().len(),
+        n_particles: sim.particles.len(),
+        wall_seconds: 0.0,
+        unconverged_steps: 0,
+        probe_names: probe_names.clone(),
+        probe_rows: Vec::new(),
+    };
+    let mut out = Outputs::open(loaded, &options.out_dir, &probe_names)?;
+    out.frame(&sim, &resolved.probes, &mut summary)?;
+    let end = case.end_time;
+    let interval = resolved.output_interval;
+    let mut next_output = interval;
+    let mut reporter = Reporter::new(options.progress, end);
+    let start = Instant::now();
+    let tiny = 1e-9 * interval;
+    while sim.time < end - tiny {
+        let report = match sim.step() {
+            Ok(r) => r,
+            Err(e) => {
+                reporter.finish();
+                out.flush()?;
+                let failed = out.write_vtk(&sim, "failed.vtu");
+                let saved = match failed {
+                    Ok(()) => "the failing state is in failed.vtu".to_string(),
+                    Err(w) => format!("the failing state could not be written ({w})"),
+                };
+                anyhow::bail!(
+                    "the run stopped after {} steps: {e}\noutputs up to t = {:.6} s are kept in {}; {saved}",
+                    sim.steps,
+                    summary.probe_rows.last().map_or(0.0, |r| r.0),
+                    options.out_dir.display()
+                );
+            }
+        };
+        if !report.ppe_converged {
+            summary.unconverged_steps += 1;
+            if summary.unconverged_steps <= 10 {
+                reporter.finish();
+                eprintln!(
+                    "warning: t = {:.6} s: PPE did not converge ({} iterations, relative residual {:.2e}); going on (solver.on_failure = \"warn\")",
+                    sim.time, report.ppe_iterations, report.ppe_residual
+                );
+            }
+        }
+        out.diagnostics(&sim, &report)?;
+        if sim.time >= next_output - tiny || sim.time >= end - tiny {
+            out.frame(&sim, &resolved.probes, &mut summary)?;
+            while next_output <= sim.time + tiny {
+                next_output += interval;
+            }
+        }
+        reporter.update(&sim, &report, end);
+    }
+    reporter.finish();
+    out.flush()?;
+    summary.steps = sim.steps;
+    summary.wall_seconds = start.elapsed().as_secs_f64();
+    write_front_comparisons(loaded, &options.out_dir, &summary)?;
+    Ok(summary)
+}
+
+/// For each front probe with a `martin_moyce` normalisation, writes `<name>_martin_moyce.csv`
+/// (T, Z simulated, Z experimental interpolated) and `<name>_martin_moyce.png`.
+fn write_front_comparisons(loaded: &LoadedCase, dir: &Path, summary: &RunSummary) -> Result<()> {
+    let g = loaded.case.fluid.gravity.iter().map(|x| x * x).sum::<Real>().sqrt();
+    let experiment = reference::martin_moyce_front();
+    for probe in &loaded.case.probes.front {
+        let Some(mm) = &probe.martin_moyce else { continue };
+        let Some(series) = summary.series(&probe.name) else { continue };
+        let scale = (2.0 * g / mm.column_width).sqrt();
+        let normalised: Vec<(Real, Real)> = series
+            .iter()
+            .map(|&(t, x)| (t * scale, (x - mm.wall) / mm.column_width))
+            .collect();
+        let csv_path = dir.join(format!("{}_martin_moyce.csv", probe.name));
+        let mut csv = create(&csv_path)?;
+        writeln!(csv, "# Surge front Z = (x - wall)/a against T = t sqrt(2g/a), a = {} m; Z_experiment: Martin & Moyce (1952), doi:10.1098/rsta.1952.0006, linearly interpolated", mm.column_width)?;
+        writeln!(csv, "T,Z_simulated,Z_experiment")?;
+        for &(t, z) in &normalised {
+            let e = reference::interpolate(&experiment, t).map_or(String::new(), |v| format!("{v}"));
+            writeln!(csv, "{t},{z},{e}")?;
+        }
+        csv.flush()?;
+        let png = dir.join(format!("{}_martin_moyce.png", probe.name));
+        line_chart(
+            &png,
+            &format!("Dam-break surge front: {} vs Martin & Moyce (1952)", loaded.name),
+            "T = t √(2g/a)",
+            "Z = z / a",
+            &[
+                Series { label: "isph", points: &normalised, style: Style::Line },
+                Series { label: "Martin & Moyce (1952)", points: &experiment, style: Style::Points },
+            ],
+        )
+        .with_context(|| format!("cannot write {}", png.display()))?;
+    }
+    Ok(())
+}

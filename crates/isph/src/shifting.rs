@@ -1,0 +1,290 @@
+//! Particle shifting (stage S9; method.md §8, docs/theory.md §7.4): small displacements that
+//! keep the particle distribution regular, followed by a Taylor correction of the velocity.
+
+use crate::kernel::Kernel;
+use crate::math::{Matrix, Real, Vector};
+use crate::neighbors::NeighborList;
+use crate::operators::{velocity_gradient, Correction};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Shifting scheme (the `shifting` key of the case).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Shifting {
+    /// No shifting.
+    None,
+    /// Lind et al. (2012), free-surface aware (eq. 7.6–7.8): `δr = −A h² ∇C` in the interior,
+    /// with `∇C_i = Σ_j V_j [1 + R (W_ij/W(Δx))^n] ∇̃_i W_ij` (`∇̃W`: see eq. 7.6b), and only
+    /// its tangential part `−A h² (I − n⊗n) ∇C` near the surface: on surface particles, within
+    /// `2h` of one (the vicinity rule of Khayyer et al. 2017), or where `∇·r < div_r_threshold`.
+    /// Capped at `max_shift Δx`.
+    Lind2012 {
+        /// Diffusion coefficient A [-] (0.5).
+        a: Real,
+        /// Tensile-correction weight R [-] (0.2; Monaghan 2000).
+        r: Real,
+        /// Tensile-correction exponent n [-] (4).
+        n: i32,
+        /// Near-surface threshold on `∇·r` [-] (1.5 in 2D).
+        div_r_threshold: Real,
+        /// Cap on `|δr|` as a fraction of Δx [-] (0.2).
+        max_shift: Real,
+    },
+    /// Lind et al. (2012) with the velocity-scaled coefficient of Skillen et al. (2013):
+    /// `D = A h |u_i| Δt` (eq. 7.7b) instead of `A h²`, so that particles at rest are not shifted.
+    Skillen2013 {
+        /// Coefficient A_s [-] (2).
+        a: Real,
+        /// Tensile-correction weight R [-] (0.2).
+        r: Real,
+        /// Tensile-correction exponent n [-] (4).
+        n: i32,
+        /// Near-surface threshold on `∇·r` [-] (1.5 in 2D).
+        div_r_threshold: Real,
+        /// Cap on `|δr|` as a fraction of Δx [-] (0.2).
+        max_shift: Real,
+    },
+}
+
+impl Shifting {
+    /// Skillen et al. (2013) with the documented default coefficients.
+    pub const SKILLEN2013_DEFAULT: Shifting = Shifting::Skillen2013 {
+        a: 2.0,
+        r: 0.2,
+        n: 4,
+        div_r_threshold: 1.5,
+        max_shift: 0.2,
+    };
+
+    /// Lind et al. (2012) with the documented default coefficients.
+    pub const LIND2012_DEFAULT: Shifting = Shifting::Lind2012 {
+        a: 0.5,
+        r: 0.2,
+        n: 4,
+        div_r_threshold: 1.5,
+        max_shift: 0.2,
+    };
+}
+
+impl Default for Shifting {
+    fn default() -> Self {
+        Shifting::LIND2012_DEFAULT
+    }
+}
+
+/// Reusable shifting buffers.
+#[derive(Clone, Debug, Default)]
+pub struct ShiftScratch<const D: usize> {
+    shift: Vec<Vector<D>>,
+    velocity_gradient: Vec<Matrix<D>>,
+}
+
+/// What a shifting pass did.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct ShiftReport {
+    /// Largest `|δr|` [m].
+    pub max_shift: Real,
+    /// Particles shifted tangentially only (near the free surface).
+    pub n_tangential: usize,
+}
+
+/// Inputs of a shifting pass besides the particle arrays.
+#[derive(Clone, Debug)]
+pub struct ShiftInputs<'a, const D: usize> {
+    /// Neighbour list with geometry evaluated at the current positions.
+    pub list: &'a NeighborList<D>,
+    /// Kernel.
+    pub kernel: &'a Kernel<D>,
+    /// Particle spacing Δx [m].
+    pub spacing: Real,
+    /// Volume of every particle `m/ρ0` [m^D].
+    pub volume: Real,
+    /// Fluid index range.
+    pub fluid: std::ops::Range<usize>,
+    /// Free-surface flags.
+    pub free_surface: &'a [bool],
+    /// Which particles count in the concentration `C`: fluid, and boundary particles below the
+    /// waterline (a wall particle flagged as free surface, and its dummies, are in air and do
+    /// not count, else the dry wall above the water pushes surface particles off the wall).
+    pub occupies: &'a [bool],
+    /// Corrected-gradient settings for the velocity gradient.
+    pub correction: Correction,
+    /// Time step Δt [s] (for the velocity-scaled coefficient).
+    pub dt: Real,
+}
+
+impl Shifting {
+    /// Shifts the fluid particles in `position` and Taylor-corrects their `velocity`,
+    /// `u_i ← u_i + (∇u)_i δr_i` with the corrected gradient evaluated before the shift
+    /// (Lind et al. 2012). Boundary particles do not move.
+    ///
+    /// The velocity gradient is taken over fluid neighbours only: with the no-slip wall values
+    /// `u = U` it would contain the unresolved wall shear `|u|/Δx`, and at a thin front sliding
+    /// on a wall the correction `(∇u) δr` then multiplied the velocity by `1 + O(|δr|/Δx)` every
+    /// step (measured: front particles accelerating to 3–6× the front speed).
+    pub fn apply<const D: usize>(
+        &self,
+        inputs: &ShiftInputs<'_, D>,
+        position: &mut [Vector<D>],
+        velocity: &mut [Vector<D>],
+        scratch: &mut ShiftScratch<D>,
+    ) -> ShiftReport {
+        let (a, r, n, div_r_threshold, max_shift, velocity_scaled) = match *self {
+            Shifting::None => return ShiftReport::default(),
+            Shifting::Lind2012 {
+                a,
+                r,
+                n,
+                div_r_threshold,
+                max_shift,
+            } => (a, r, n, div_r_threshold, max_shift, false),
+            Shifting::Skillen2013 {
+                a,
+                r,
+                n,
+                div_r_threshold,
+                max_shift,
+            } => (a, r, n, div_r_threshold, max_shift, true),
+        };
+        let ShiftInputs {
+            list,
+            kernel,
+            spacing,
+            volume,
+            fluid,
+            free_surface,
+            occupies,
+            correction,
+            dt,
+        } = inputs.clone();
+        let f0 = fluid.start;
+        let h = kernel.smoothing_length();
+        let w_dx = kernel.value(spacing);
+        let inner = 2.0 * h / 3.0;
+        let slope_inner = kernel.derivative(inner);
+        let cap = max_shift * spacing;
+        scratch.shift.resize(fluid.len(), Vector::<D>::zeros());
+        scratch.velocity_gradient.resize(fluid.len(), Matrix::<D>::zeros());
+        let vel: &[Vector<D>] = velocity;
+        let n_tangential: usize = scratch
+            .shift
+            .par_iter_mut()
+            .zip(scratch.velocity_gradient.par_iter_mut())
+            .enumerate()
+            .map(|(k, (shift, grad_u))| {
+                let i = f0 + k;
+                let (js, geo) = list.row(i);
+                let mut grad_c = Vector::<D>::zeros();
+                let mut div_r = 0.0;
+                let mut n_near = 0;
+                for (&j, g) in js.iter().zip(geo) {
+                    if g.w <= 0.0 || !occupies[j as usize] {
+                        continue;
+                    }
+                    n_near += 1;
+                    let tensile = 1.0 + r * (g.w / w_dx).powi(n);
+                    grad_c += g.r_ij * (volume * tensile * repulsive_factor(g.f, g.r2(), inner, slope_inner));
+                    div_r -= volume * g.r_ij.dot(&g.grad());
+                }
+                *grad_u = velocity_gradient(js, geo, vel, i, |j| fluid.contains(&j), correction);
+                if n_near <= D {
+                    *shift = Vector::<D>::zeros();
+                    return 0;
+                }
+                let d_coef = if velocity_scaled { a * h * vel[i].norm() * dt } else { a * h * h };
+                let mut delta = -grad_c * d_coef;
+                let near_surface = free_surface[i]
+                    || div_r < div_r_threshold
+                    || js
+                        .iter()
+                        .zip(geo)
+                        .any(|(&j, g)| g.w > 0.0 && fluid.contains(&(j as usize)) && free_surface[j as usize]);
+                if near_surface {
+                    let norm = grad_c.norm();
+                    if norm > 0.0 {
+                        let nrm = grad_c / norm;
+                        delta -= nrm * nrm.dot(&delta);
+                    }
+                }
+                let len = delta.norm();
+                if len > cap {
+                    delta *= cap / len;
+                }
+                *shift = delta;
+                usize::from(near_surface)
+            })
+            .sum();
+        let shift = &scratch.shift;
+        let grad = &scratch.velocity_gradient;
+        position[fluid.clone()]
+            .par_iter_mut()
+            .zip(velocity[fluid].par_iter_mut())
+            .enumerate()
+            .for_each(|(k, (x, u))| {
+                *x += shift[k];
+                *u += grad[k] * shift[k];
+            });
+        let max_shift = crate::math::max_by(shift.len(), |k| shift[k].norm());
+        ShiftReport {
+            max_shift,
+            n_tangential,
+        }
+    }
+}
+
+/// `F̃_ij` with `∇̃_i W_ij = F̃_ij r_ij`: the kernel-gradient factor with the modification of
+/// Thomas & Couchman (1992) inside `r < 2h/3`, where `dW/dr` is held at its value at `2h/3`
+/// (eq. 7.6b). The cubic B-spline gradient vanishes as `r → 0`, so without this two particles
+/// that have drifted onto each other no longer push each other apart in `∇C` (measured: a pair
+/// at 0.08 Δx in the dam break set off the blow-up at t = 0.2 s).
+fn repulsive_factor(f: Real, r2: Real, inner: Real, slope_inner: Real) -> Real {
+    if r2 < inner * inner && r2 > 0.0 {
+        slope_inner / r2.sqrt()
+    } else {
+        f
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A square lattice of fluid with one particle displaced: Lind shifting must move it back
+    /// towards its lattice site, by less than the displacement (no overshoot).
+    #[test]
+    fn lind_shift_restores_a_displaced_particle() {
+        let dx = 1.0;
+        let mut pos = Vec::new();
+        for ix in -6..=6 {
+            for iy in -6..=6 {
+                pos.push(Vector::<2>::new(ix as Real * dx, iy as Real * dx));
+            }
+        }
+        let centre = pos.iter().position(|p| p.norm() == 0.0).unwrap();
+        let eps = Vector::<2>::new(0.1, -0.05);
+        pos[centre] += eps;
+        let kernel = Kernel::<2>::new(1.2 * dx);
+        let mut list = NeighborList::<2>::default();
+        list.build(&kernel, &pos, kernel.support());
+        let flags = vec![false; pos.len()];
+        let mut vel = vec![Vector::<2>::zeros(); pos.len()];
+        let before = pos[centre];
+        let inputs = ShiftInputs {
+            list: &list,
+            kernel: &kernel,
+            spacing: dx,
+            volume: dx * dx,
+            fluid: 0..pos.len(),
+            free_surface: &flags,
+            occupies: &vec![true; pos.len()],
+            correction: crate::operators::Correction::new(1e-2, 1.2),
+            dt: 1.0,
+        };
+        let mut scratch = ShiftScratch::default();
+        Shifting::default().apply(&inputs, &mut pos, &mut vel, &mut scratch);
+        let moved = pos[centre] - before;
+        assert!(moved.dot(&eps) < 0.0, "moved {moved:?} for displacement {eps:?}");
+        assert!(moved.norm() < eps.norm(), "overshoot: moved {moved:?}");
+    }
+}
