@@ -185,8 +185,8 @@ pub struct MethodSpec {
     pub wall_condition: WallCondition,
     /// Density in the Laplacian and the corrector: `"rest"` (default) or `"predicted"`.
     pub density: OperatorDensity,
-    /// Particle shifting: `{ lind2012 = { a = 0.5, r = 0.2, n = 4, div_r_threshold = 1.5,
-    /// max_shift = 0.2 } }` (default) or `"none"`.
+    /// Particle shifting: `"none"` (default), `{ lind2012 = { a = 0.1, r = 0.2, n = 4,
+    /// div_r_threshold = 1.5, max_shift = 0.2 } }` or `{ skillen2013 = { a = 2.0, … } }`.
     pub shifting: Shifting,
     /// Turbulence: `{ sps = { smagorinsky = 0.12 } }` (default; Shao & Lo 2003) or `"none"`.
     pub turbulence: Turbulence,

@@ -32,6 +32,10 @@ impl BoundaryMotion {
     }
 }
 
+/// Closest approach of a fluid particle centre to a wall particle along its normal, in units of
+/// Δx (the wall face itself is at ½).
+const CLEARANCE: Real = 0.75;
+
 /// Kinematic wall condition on positions (stage S8, docs/theory.md §5.4): a fluid particle whose
 /// centre has crossed the face of its nearest wall particle `w` — the plane `Δx/2` in front of
 /// `r_w` along `n_w` — is put back on the face, and the part of its velocity relative to the
@@ -65,7 +69,7 @@ pub fn enforce_non_penetration<const D: usize>(
                 .min_by(|a, b| a.0.total_cmp(&b.0));
             let Some((_, w)) = nearest else { return 0 };
             let n = normal[w];
-            let depth = (*r - boundary_pos[w]).dot(&n) - 0.5 * spacing;
+            let depth = (*r - boundary_pos[w]).dot(&n) - CLEARANCE * spacing;
             if depth >= 0.0 {
                 return 0;
             }

@@ -20,7 +20,8 @@ pub enum Shifting {
     /// `2h` of one (the vicinity rule of Khayyer et al. 2017), or where `∇·r < div_r_threshold`.
     /// Capped at `max_shift Δx`.
     Lind2012 {
-        /// Diffusion coefficient A [-] (0.5).
+        /// Diffusion coefficient A [-] (default 0.1; method.md's 0.5 makes the shift itself
+        /// unstable: on a perturbed lattice the shift grows by about 1.2× per step).
         a: Real,
         /// Tensile-correction weight R [-] (0.2; Monaghan 2000).
         r: Real,
@@ -59,7 +60,7 @@ impl Shifting {
 
     /// Lind et al. (2012) with the documented default coefficients.
     pub const LIND2012_DEFAULT: Shifting = Shifting::Lind2012 {
-        a: 0.5,
+        a: 0.1,
         r: 0.2,
         n: 4,
         div_r_threshold: 1.5,
@@ -68,8 +69,9 @@ impl Shifting {
 }
 
 impl Default for Shifting {
+    /// No shifting, for now: see docs/theory.md §7.4 for the measurements behind this default.
     fn default() -> Self {
-        Shifting::LIND2012_DEFAULT
+        Shifting::None
     }
 }
 
