@@ -28,7 +28,8 @@ pub enum Probe<const D: usize> {
     },
     /// Surge-front position [m]: the largest first coordinate among fluid particles below
     /// `max_height` that have at least `min_neighbors` fluid neighbours within `2h` (isolated
-    /// droplets are ignored), plus `Δx/2` (the edge of the particle's volume).
+    /// droplets are ignored): "the furthest fluid particle on the bed" of the Martin & Moyce
+    /// comparison in the project's validation notes.
     Front {
         /// Only particles with last coordinate below this height count [m].
         max_height: Real,
@@ -124,5 +125,5 @@ fn front<const D: usize>(sim: &Simulation<D>, max_height: Real, min_neighbors: u
             best = p.position[i][0];
         }
     }
-    best + 0.5 * sim.params.spacing
+    best
 }
