@@ -7,12 +7,12 @@ use isph::operators::Gradient;
 use isph::pressure::assemble::WallCondition;
 use isph::pressure::solve::SolverParams;
 use isph::pressure::source::Source;
-use isph::shifting::Shifting;
-use isph::turbulence::Turbulence;
 use isph::probes::Probe;
 use isph::setup::{Aabb, FluidBlock, Geometry};
+use isph::shifting::Shifting;
 use isph::simulation::{FailurePolicy, Method, OperatorDensity, Params};
 use isph::time_step::TimeStepParams;
+use isph::turbulence::Turbulence;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -585,9 +585,14 @@ impl Case {
             f.max_height = Some(f.max_height.unwrap_or_else(|| self.default_front_height()));
         }
         for r in &mut full.fluid_region {
-            r.velocity = Some(r.velocity.clone().unwrap_or_else(|| vec![0.0; self.dimension]));
+            r.velocity = Some(
+                r.velocity
+                    .clone()
+                    .unwrap_or_else(|| vec![0.0; self.dimension]),
+            );
         }
-        toml::to_string_pretty(&full).unwrap_or_else(|e| format!("# could not serialise the case: {e}\n"))
+        toml::to_string_pretty(&full)
+            .unwrap_or_else(|e| format!("# could not serialise the case: {e}\n"))
     }
 }
 

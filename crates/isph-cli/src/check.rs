@@ -23,7 +23,10 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
         if v.is_finite() && v > 0.0 {
             Ok(())
         } else {
-            Err(fail(field, format!("must be a positive finite number, got {v}")))
+            Err(fail(
+                field,
+                format!("must be a positive finite number, got {v}"),
+            ))
         }
     };
     let in_range = |field: &str, v: Real, lo: Real, hi: Real| {
@@ -36,13 +39,19 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
     if c.dimension != 2 {
         return Err(fail(
             "dimension",
-            format!("must be 2 (the 3D runner is not available yet), got {}", c.dimension),
+            format!(
+                "must be 2 (the 3D runner is not available yet), got {}",
+                c.dimension
+            ),
         ));
     }
     let d = c.dimension;
     let vector = |field: &str, v: &[Real]| {
         if v.len() != d {
-            Err(fail(field, format!("must have {d} components (one per axis), got {}", v.len())))
+            Err(fail(
+                field,
+                format!("must have {d} components (one per axis), got {}", v.len()),
+            ))
         } else if v.iter().any(|x| !x.is_finite()) {
             Err(fail(field, "components must be finite numbers".into()))
         } else {
@@ -58,7 +67,12 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
     vector("fluid.gravity", &c.fluid.gravity)?;
     let dx = c.particles.spacing;
     positive("particles.spacing", dx)?;
-    in_range("particles.smoothing_ratio", c.particles.smoothing_ratio, 1.0, 2.0)?;
+    in_range(
+        "particles.smoothing_ratio",
+        c.particles.smoothing_ratio,
+        1.0,
+        2.0,
+    )?;
     vector("tank.min", &c.tank.min)?;
     vector("tank.max", &c.tank.max)?;
     for k in 0..d {
@@ -83,7 +97,10 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
         }
     }
     if c.fluid_region.is_empty() {
-        return Err(fail("fluid_region", "at least one [[fluid_region]] is required".into()));
+        return Err(fail(
+            "fluid_region",
+            "at least one [[fluid_region]] is required".into(),
+        ));
     }
     let tol = 1e-9 * dx;
     for (r, region) in c.fluid_region.iter().enumerate() {
@@ -144,10 +161,16 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
             in_range("method.free_surface.mixed.gamma_f", gamma_f, 1e-3, 1.0)?;
         }
         FreeSurface::DensityOnly { threshold } => {
-            in_range("method.free_surface.density_only.threshold", threshold, 0.1, 1.2)?;
+            in_range(
+                "method.free_surface.density_only.threshold",
+                threshold,
+                0.1,
+                1.2,
+            )?;
         }
     }
-    let inside = |p: &[Real]| (0..d).all(|k| p[k] >= c.tank.min[k] - tol && p[k] <= c.tank.max[k] + tol);
+    let inside =
+        |p: &[Real]| (0..d).all(|k| p[k] >= c.tank.min[k] - tol && p[k] <= c.tank.max[k] + tol);
     let mut names: Vec<(&str, String)> = Vec::new();
     for (k, p) in c.probes.pressure.iter().enumerate() {
         let field = format!("probes.pressure.{k}");
@@ -155,7 +178,10 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
         if !inside(&p.position) {
             return Err(fail(
                 &format!("{field}.position"),
-                format!("the probe at {:?} m lies outside the tank {:?} to {:?} m", p.position, c.tank.min, c.tank.max),
+                format!(
+                    "the probe at {:?} m lies outside the tank {:?} to {:?} m",
+                    p.position, c.tank.min, c.tank.max
+                ),
             ));
         }
         names.push((&p.name, format!("{field}.name")));
@@ -163,28 +189,49 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
     for (k, p) in c.probes.elevation.iter().enumerate() {
         let field = format!("probes.elevation.{k}");
         if p.x.len() != d - 1 {
-            return Err(fail(&format!("{field}.x"), format!("must have {} component(s), got {}", d - 1, p.x.len())));
+            return Err(fail(
+                &format!("{field}.x"),
+                format!("must have {} component(s), got {}", d - 1, p.x.len()),
+            ));
         }
         if (0..d - 1).any(|a| !(p.x[a] >= c.tank.min[a] - tol && p.x[a] <= c.tank.max[a] + tol)) {
-            return Err(fail(&format!("{field}.x"), format!("the station {:?} m lies outside the tank", p.x)));
+            return Err(fail(
+                &format!("{field}.x"),
+                format!("the station {:?} m lies outside the tank", p.x),
+            ));
         }
         names.push((&p.name, format!("{field}.name")));
     }
     for (k, p) in c.probes.front.iter().enumerate() {
         let field = format!("probes.front.{k}");
         if let Some(hm) = p.max_height {
-            in_range(&format!("{field}.max_height"), hm, c.tank.min[d - 1], c.tank.max[d - 1])?;
+            in_range(
+                &format!("{field}.max_height"),
+                hm,
+                c.tank.min[d - 1],
+                c.tank.max[d - 1],
+            )?;
         }
         if let Some(mm) = &p.martin_moyce {
-            positive(&format!("{field}.martin_moyce.column_width"), mm.column_width)?;
-            in_range(&format!("{field}.martin_moyce.wall"), mm.wall, c.tank.min[0] - tol, c.tank.max[0])?;
+            positive(
+                &format!("{field}.martin_moyce.column_width"),
+                mm.column_width,
+            )?;
+            in_range(
+                &format!("{field}.martin_moyce.wall"),
+                mm.wall,
+                c.tank.min[0] - tol,
+                c.tank.max[0],
+            )?;
         }
         names.push((&p.name, format!("{field}.name")));
     }
     for (k, (name, field)) in names.iter().enumerate() {
         let ok = !name.is_empty()
             && *name != "time"
-            && name.chars().all(|ch| ch.is_ascii_alphanumeric() || ch == '_' || ch == '-');
+            && name
+                .chars()
+                .all(|ch| ch.is_ascii_alphanumeric() || ch == '_' || ch == '-');
         if !ok {
             return Err(fail(field, format!("probe names must be non-empty, made of letters, digits, '_' or '-', and not `time`; got {name:?}")));
         }
@@ -203,9 +250,7 @@ pub fn summary(loaded: &LoadedCase) -> String {
     let p = &resolved.params;
     let h = p.smoothing_length;
     let support_particles = std::f64::consts::PI * (2.0 * h / p.spacing).powi(2);
-    let dt0 = p
-        .time_step
-        .select(h, 0.0, p.viscosity, p.gravity.norm());
+    let dt0 = p.time_step.select(h, 0.0, p.viscosity, p.gravity.norm());
     let n = particles.len();
     let mut s = String::new();
     let _ = writeln!(s, "case        {} ({})", loaded.name, loaded.file.display());
@@ -245,8 +290,21 @@ pub fn summary(loaded: &LoadedCase) -> String {
         "method      source {:?}, gradient {:?}, wall {:?}, free surface {:?}",
         c.method.source, c.method.gradient, c.method.wall_condition, c.method.free_surface
     );
-    let _ = writeln!(s, "memory      ≈ {:.1} MiB (estimate)", estimated_bytes(n, support_particles) / 1048576.0);
-    let _ = writeln!(s, "probes      {}", resolved.probes.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>().join(", "));
+    let _ = writeln!(
+        s,
+        "memory      ≈ {:.1} MiB (estimate)",
+        estimated_bytes(n, support_particles) / 1048576.0
+    );
+    let _ = writeln!(
+        s,
+        "probes      {}",
+        resolved
+            .probes
+            .iter()
+            .map(|(n, _)| n.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
     s
 }
 

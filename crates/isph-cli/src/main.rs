@@ -43,7 +43,11 @@ enum Command {
 fn load(path: Option<&Path>) -> Result<LoadedCase> {
     Ok(match path {
         Some(p) => case::load(p)?,
-        None => case::parse(case::DEFAULT_CASE, Path::new("<embedded default case: cases/dam_break_2d.toml>"), "dam_break_2d")?,
+        None => case::parse(
+            case::DEFAULT_CASE,
+            Path::new("<embedded default case: cases/dam_break_2d.toml>"),
+            "dam_break_2d",
+        )?,
     })
 }
 
@@ -68,7 +72,11 @@ fn execute(cli: Cli) -> Result<()> {
             .build_global()
             .context("cannot set up the thread pool")?;
     }
-    let command = cli.command.unwrap_or(Command::Run { case: None, out: None, quiet: false });
+    let command = cli.command.unwrap_or(Command::Run {
+        case: None,
+        out: None,
+        quiet: false,
+    });
     match command {
         Command::Check { case } => {
             let loaded = load(Some(&case))?;
@@ -80,7 +88,11 @@ fn execute(cli: Cli) -> Result<()> {
             let out_dir = out.unwrap_or_else(|| PathBuf::from("out").join(&loaded.name));
             let options = RunOptions {
                 out_dir: out_dir.clone(),
-                progress: if quiet { Progress::Quiet } else { Progress::Auto },
+                progress: if quiet {
+                    Progress::Quiet
+                } else {
+                    Progress::Auto
+                },
             };
             if !quiet {
                 eprint!("{}", isph_cli::check::summary(&loaded));

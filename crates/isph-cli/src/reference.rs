@@ -6,7 +6,8 @@ use isph::math::Real;
 /// (Phil. Trans. R. Soc. Lond. A 244:312–324, doi:10.1098/rsta.1952.0006), as transcribed in
 /// `validation/martin_moyce_1952/reference/martin_moyce_1952_front.csv` (copied from the
 /// project's shared validation folder; its header gives the transcription sources).
-const MARTIN_MOYCE_CSV: &str = include_str!("../../../validation/martin_moyce_1952/reference/martin_moyce_1952_front.csv");
+const MARTIN_MOYCE_CSV: &str =
+    include_str!("../../../validation/martin_moyce_1952/reference/martin_moyce_1952_front.csv");
 
 /// The Martin & Moyce (1952) front table as `(T, Z)` with `T = t√(2g/a)`, `Z = z/a`, excluding
 /// the initial condition row (0, 1), which is not a measurement.

@@ -70,16 +70,18 @@ struct Outputs {
 }
 
 fn create(path: &Path) -> Result<BufWriter<File>> {
-    Ok(BufWriter::new(
-        File::create(path).with_context(|| format!("cannot create {}", path.display()))?,
-    ))
+    Ok(BufWriter::new(File::create(path).with_context(|| {
+        format!("cannot create {}", path.display())
+    })?))
 }
 
 impl Outputs {
     fn open(loaded: &LoadedCase, dir: &Path, probe_names: &[String]) -> Result<Self> {
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create the output folder {}", dir.display()))?;
-        std::fs::write(dir.join("case.resolved.toml"), loaded.case.resolved_toml())
-            .with_context(|| format!("cannot write {}", dir.join("case.resolved.toml").display()))?;
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create the output folder {}", dir.display()))?;
+        std::fs::write(dir.join("case.resolved.toml"), loaded.case.resolved_toml()).with_context(
+            || format!("cannot write {}", dir.join("case.resolved.toml").display()),
+        )?;
         let mut probes = create(&dir.join("probes.csv"))?;
         write!(probes, "time")?;
         for n in probe_names {
@@ -93,7 +95,11 @@ impl Outputs {
         )?;
         Ok(Self {
             dir: dir.to_path_buf(),
-            pvd: loaded.case.output.vtk.then(|| PvdCollection::new(dir.join("particles.pvd"))),
+            pvd: loaded
+                .case
+                .output
+                .vtk
+                .then(|| PvdCollection::new(dir.join("particles.pvd"))),
             probes,
             diagnostics,
             frame: 0,
@@ -101,7 +107,12 @@ impl Outputs {
         })
     }
 
-    fn frame(&mut self, sim: &Simulation<2>, probes: &[(String, Probe<2>)], summary: &mut RunSummary) -> Result<()> {
+    fn frame(
+        &mut self,
+        sim: &Simulation<2>,
+        probes: &[(String, Probe<2>)],
+        summary: &mut RunSummary,
+    ) -> Result<()> {
         let values: Vec<Real> = probes.iter().map(|(_, p)| p.sample(sim)).collect();
         write!(self.probes, "{}", sim.time)?;
         for v in &values {
@@ -114,8 +125,9 @@ impl Outputs {
             let name = format!("particles_{:05}.vtu", self.frame);
             self.write_vtk(sim, &name)?;
             if let Some(pvd) = &mut self.pvd {
-                pvd.push(sim.time, &name)
-                    .with_context(|| format!("cannot update {}", self.dir.join("particles.pvd").display()))?;
+                pvd.push(sim.time, &name).with_context(|| {
+                    format!("cannot update {}", self.dir.join("particles.pvd").display())
+                })?;
             }
         }
         self.frame += 1;
@@ -124,9 +136,19 @@ impl Outputs {
 
     fn write_vtk(&self, sim: &Simulation<2>, name: &str) -> Result<()> {
         let p = &sim.particles;
-        let range = if self.with_boundary { 0..p.len() } else { p.fluid() };
-        let points: Vec<[f64; 3]> = range.clone().map(|i| [p.position[i][0], p.position[i][1], 0.0]).collect();
-        let velocity: Vec<f64> = range.clone().flat_map(|i| [p.velocity[i][0], p.velocity[i][1], 0.0]).collect();
+        let range = if self.with_boundary {
+            0..p.len()
+        } else {
+            p.fluid()
+        };
+        let points: Vec<[f64; 3]> = range
+            .clone()
+            .map(|i| [p.position[i][0], p.position[i][1], 0.0])
+            .collect();
+        let velocity: Vec<f64> = range
+            .clone()
+            .flat_map(|i| [p.velocity[i][0], p.velocity[i][1], 0.0])
+            .collect();
         let pressure: Vec<f64> = p.pressure[range.clone()].to_vec();
         let density: Vec<f64> = p.density[range.clone()].to_vec();
         let kind: Vec<i32> = range.clone().map(|i| p.kind(i).code()).collect();
@@ -137,12 +159,33 @@ impl Outputs {
             &path,
             &points,
             &[
-                PointArray::F64 { name: "velocity", components: 3, data: &velocity },
-                PointArray::F64 { name: "pressure", components: 1, data: &pressure },
-                PointArray::F64 { name: "density", components: 1, data: &density },
-                PointArray::I32 { name: "kind", data: &kind },
-                PointArray::U8 { name: "free_surface", data: &surface },
-                PointArray::U64 { name: "id", data: &id },
+                PointArray::F64 {
+                    name: "velocity",
+                    components: 3,
+                    data: &velocity,
+                },
+                PointArray::F64 {
+                    name: "pressure",
+                    components: 1,
+                    data: &pressure,
+                },
+                PointArray::F64 {
+                    name: "density",
+                    components: 1,
+                    data: &density,
+                },
+                PointArray::I32 {
+                    name: "kind",
+                    data: &kind,
+                },
+                PointArray::U8 {
+                    name: "free_surface",
+                    data: &surface,
+                },
+                PointArray::U64 {
+                    name: "id",
+                    data: &id,
+                },
             ],
         )
         .with_context(|| format!("cannot write {}", path.display()))
@@ -155,7 +198,9 @@ impl Outputs {
         let max_speed = f.clone().map(|i| p.velocity[i].norm()).fold(0.0, Real::max);
         let (pmin, pmax) = f
             .map(|i| p.pressure[i])
-            .fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+            .fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), v| {
+                (a.min(v), b.max(v))
+            });
         writeln!(
             self.diagnostics,
             "{},{:e},{:?},{},{:e},{},{:e},{:e},{:e},{:e},{:e},{},{},{},{},{:e},{:e},{:e}",
@@ -201,8 +246,10 @@ impl Reporter {
         let bar = (progress == Progress::Auto && terminal).then(|| {
             let bar = ProgressBar::new(1000);
             bar.set_style(
-                ProgressStyle::with_template("{bar:30} {percent:>3}% {msg} [{elapsed_precise} < {eta_precise}]")
-                    .unwrap_or_else(|_| ProgressStyle::default_bar()),
+                ProgressStyle::with_template(
+                    "{bar:30} {percent:>3}% {msg} [{elapsed_precise} < {eta_precise}]",
+                )
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
             );
             bar
         });
@@ -217,14 +264,25 @@ impl Reporter {
 
     fn update(&mut self, sim: &Simulation<2>, r: &StepReport, end: Real) {
         let fraction = (sim.time / end).clamp(0.0, 1.0);
-        let msg = format!("t = {:.4} s, Δt = {:.2e} s, PPE {} it", sim.time, r.dt, r.ppe_iterations);
+        let msg = format!(
+            "t = {:.4} s, Δt = {:.2e} s, PPE {} it",
+            sim.time, r.dt, r.ppe_iterations
+        );
         if let Some(bar) = &self.bar {
             bar.set_position((fraction * 1000.0) as u64);
             bar.set_message(msg);
         } else if self.plain && fraction >= self.next_plain {
             let elapsed = self.start.elapsed().as_secs_f64();
-            let eta = if fraction > 0.0 { elapsed * (1.0 - fraction) / fraction } else { 0.0 };
-            eprintln!("{:5.1}% {msg}, step {}, elapsed {elapsed:.1} s, ETA {eta:.1} s", 100.0 * fraction, sim.steps);
+            let eta = if fraction > 0.0 {
+                elapsed * (1.0 - fraction) / fraction
+            } else {
+                0.0
+            };
+            eprintln!(
+                "{:5.1}% {msg}, step {}, elapsed {elapsed:.1} s, ETA {eta:.1} s",
+                100.0 * fraction,
+                sim.steps
+            );
             self.next_plain += 0.1;
         }
     }
@@ -312,11 +370,22 @@ pub fn run(loaded: &LoadedCase, options: &RunOptions) -> Result<RunSummary> {
 /// For each front probe with a `martin_moyce` normalisation, writes `<name>_martin_moyce.csv`
 /// (T, Z simulated, Z experimental interpolated) and `<name>_martin_moyce.png`.
 fn write_front_comparisons(loaded: &LoadedCase, dir: &Path, summary: &RunSummary) -> Result<()> {
-    let g = loaded.case.fluid.gravity.iter().map(|x| x * x).sum::<Real>().sqrt();
+    let g = loaded
+        .case
+        .fluid
+        .gravity
+        .iter()
+        .map(|x| x * x)
+        .sum::<Real>()
+        .sqrt();
     let experiment = reference::martin_moyce_front();
     for probe in &loaded.case.probes.front {
-        let Some(mm) = &probe.martin_moyce else { continue };
-        let Some(series) = summary.series(&probe.name) else { continue };
+        let Some(mm) = &probe.martin_moyce else {
+            continue;
+        };
+        let Some(series) = summary.series(&probe.name) else {
+            continue;
+        };
         let scale = (2.0 * g / mm.column_width).sqrt();
         let normalised: Vec<(Real, Real)> = series
             .iter()
@@ -327,19 +396,31 @@ fn write_front_comparisons(loaded: &LoadedCase, dir: &Path, summary: &RunSummary
         writeln!(csv, "# Surge front Z = (x - wall)/a against T = t sqrt(2g/a), a = {} m; Z_experiment: Martin & Moyce (1952), doi:10.1098/rsta.1952.0006, linearly interpolated", mm.column_width)?;
         writeln!(csv, "T,Z_simulated,Z_experiment")?;
         for &(t, z) in &normalised {
-            let e = reference::interpolate(&experiment, t).map_or(String::new(), |v| format!("{v}"));
+            let e =
+                reference::interpolate(&experiment, t).map_or(String::new(), |v| format!("{v}"));
             writeln!(csv, "{t},{z},{e}")?;
         }
         csv.flush()?;
         let png = dir.join(format!("{}_martin_moyce.png", probe.name));
         line_chart(
             &png,
-            &format!("Dam-break surge front: {} vs Martin & Moyce (1952)", loaded.name),
+            &format!(
+                "Dam-break surge front: {} vs Martin & Moyce (1952)",
+                loaded.name
+            ),
             "T = t √(2g/a)",
             "Z = z / a",
             &[
-                Series { label: "isph", points: &normalised, style: Style::Line },
-                Series { label: "Martin & Moyce (1952)", points: &experiment, style: Style::Points },
+                Series {
+                    label: "isph",
+                    points: &normalised,
+                    style: Style::Line,
+                },
+                Series {
+                    label: "Martin & Moyce (1952)",
+                    points: &experiment,
+                    style: Style::Points,
+                },
             ],
         )
         .with_context(|| format!("cannot write {}", png.display()))?;

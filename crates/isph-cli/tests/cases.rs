@@ -9,7 +9,9 @@ use isph_cli::reference::{interpolate, martin_moyce_front};
 use std::path::{Path, PathBuf};
 
 fn case_path(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../cases").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../cases")
+        .join(name)
 }
 
 fn load(name: &str) -> LoadedCase {
@@ -19,7 +21,10 @@ fn load(name: &str) -> LoadedCase {
 fn simulation(loaded: &LoadedCase) -> (Simulation<2>, isph_cli::case::Resolved<2>) {
     let resolved = loaded.case.resolve::<2>();
     let particles = isph::setup::build(&resolved.geometry, loaded.case.fluid.density);
-    (Simulation::new(resolved.params, particles), loaded.case.resolve::<2>())
+    (
+        Simulation::new(resolved.params, particles),
+        loaded.case.resolve::<2>(),
+    )
 }
 
 fn temp_dir(tag: &str) -> PathBuf {
@@ -49,7 +54,10 @@ fn hydrostatic_tank_stays_hydrostatic_for_two_seconds() {
     let bed_mean = bed.iter().sum::<Real>() / bed.len() as Real;
     let scale = rho0 * g * depth;
     // Tolerance from the issue: 2 % of ρ0 g H.
-    assert!((bed_mean - scale).abs() < 0.02 * scale, "bed pressure {bed_mean} vs {scale}");
+    assert!(
+        (bed_mean - scale).abs() < 0.02 * scale,
+        "bed pressure {bed_mean} vs {scale}"
+    );
     // RMS of P − ρ0 g (H − y) over the fluid below 5 % of ρ0 g H (issue tolerance). The Dirichlet
     // condition sits at the surface particles' centres, Δx/2 below H, which alone contributes
     // ρ0 g Δx/2 = 2 % here.
@@ -60,15 +68,27 @@ fn hydrostatic_tank_stays_hydrostatic_for_two_seconds() {
         .sum::<Real>()
         / fluid.len() as Real)
         .sqrt();
-    assert!(rms < 0.05 * scale, "RMS pressure error {rms} Pa, {:.2} %", 100.0 * rms / scale);
+    assert!(
+        rms < 0.05 * scale,
+        "RMS pressure error {rms} Pa, {:.2} %",
+        100.0 * rms / scale
+    );
     // No particle leaves the tank (faces at x = 0, 1 and y = 0).
     for i in fluid.clone() {
         let r = p.position[i];
-        assert!(r[0] > 0.0 && r[0] < 1.0 && r[1] > 0.0, "particle {} at {r:?}", p.id[i]);
+        assert!(
+            r[0] > 0.0 && r[0] < 1.0 && r[1] > 0.0,
+            "particle {} at {r:?}",
+            p.id[i]
+        );
     }
     // The water stays at rest: mean speed below 1 % of √(g H) (spurious currents only).
-    let mean_speed = fluid.clone().map(|i| p.velocity[i].norm()).sum::<Real>() / fluid.len() as Real;
-    assert!(mean_speed < 0.01 * (g * depth).sqrt(), "mean speed {mean_speed} m/s");
+    let mean_speed =
+        fluid.clone().map(|i| p.velocity[i].norm()).sum::<Real>() / fluid.len() as Real;
+    assert!(
+        mean_speed < 0.01 * (g * depth).sqrt(),
+        "mean speed {mean_speed} m/s"
+    );
 }
 
 #[test]
@@ -96,7 +116,10 @@ fn dam_break_front_follows_martin_moyce() {
         worst = worst.max((sim_z - z).abs());
         // Tolerance from the issue: 0.3 in Z for T ≤ 2.5. The experiment lags at early times
         // (gate removal, wall friction: validation README caveat 2), so the simulation leads.
-        assert!((sim_z - z).abs() <= 0.3, "T = {t}: simulated Z = {sim_z:.3}, experiment {z}");
+        assert!(
+            (sim_z - z).abs() <= 0.3,
+            "T = {t}: simulated Z = {sim_z:.3}, experiment {z}"
+        );
     }
     println!("largest |ΔZ| for T ≤ 2.5: {worst:.3}");
 }
@@ -114,7 +137,8 @@ fn every_shipped_case_loads_and_takes_three_steps() {
         let loaded = case::load(&path).unwrap_or_else(|e| panic!("{e}"));
         let (mut sim, resolved) = simulation(&loaded);
         for _ in 0..3 {
-            sim.step().unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            sim.step()
+                .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         }
         for (name, probe) in &resolved.probes {
             let v = probe.sample(&sim);
@@ -149,8 +173,15 @@ fn a_run_writes_every_output() {
         assert!(dir.join(f).is_file(), "missing {f}");
     }
     let probes = std::fs::read_to_string(dir.join("probes.csv")).unwrap();
-    assert_eq!(probes.lines().next().unwrap(), "time,p_back_wall_base,front");
-    assert_eq!(probes.lines().count(), 1 + 3, "header and rows at t = 0, 0.005, 0.01");
+    assert_eq!(
+        probes.lines().next().unwrap(),
+        "time,p_back_wall_base,front"
+    );
+    assert_eq!(
+        probes.lines().count(),
+        1 + 3,
+        "header and rows at t = 0, 0.005, 0.01"
+    );
     let diagnostics = std::fs::read_to_string(dir.join("diagnostics.csv")).unwrap();
     assert_eq!(diagnostics.lines().count(), 1 + summary.steps);
     // The resolved case is itself a valid case with the same content.
@@ -171,20 +202,43 @@ fn bad(edit: impl Fn(&str) -> String) -> String {
 
 #[test]
 fn bad_case_files_are_rejected_with_file_line_and_field() {
-    let unknown = bad(|t| t.replace("smoothing_ratio = 1.2", "smoothing_ratio = 1.2\nsmothing = 3"));
-    assert!(unknown.starts_with("bad.toml:17:") && unknown.contains("smothing"), "{unknown}");
+    let unknown = bad(|t| {
+        t.replace(
+            "smoothing_ratio = 1.2",
+            "smoothing_ratio = 1.2\nsmothing = 3",
+        )
+    });
+    assert!(
+        unknown.starts_with("bad.toml:17:") && unknown.contains("smothing"),
+        "{unknown}"
+    );
     let wrong_type = bad(|t| t.replace("end_time = 0.16", "end_time = \"long\""));
-    assert!(wrong_type.starts_with("bad.toml:6:") && wrong_type.contains("expected f64"), "{wrong_type}");
+    assert!(
+        wrong_type.starts_with("bad.toml:6:") && wrong_type.contains("expected f64"),
+        "{wrong_type}"
+    );
     let zero = bad(|t| t.replace("spacing = 0.0028575", "spacing = 0.0"));
-    assert!(zero.starts_with("bad.toml:15:") && zero.contains("particles.spacing"), "{zero}");
+    assert!(
+        zero.starts_with("bad.toml:15:") && zero.contains("particles.spacing"),
+        "{zero}"
+    );
     let negative = bad(|t| t.replace("end_time = 0.16", "end_time = -1.0"));
-    assert!(negative.contains("bad.toml:6: field `end_time`"), "{negative}");
+    assert!(
+        negative.contains("bad.toml:6: field `end_time`"),
+        "{negative}"
+    );
     let outside = bad(|t| t.replace("max = [0.05715, 0.1143]", "max = [0.05715, 0.2]"));
-    assert!(outside.contains("field `fluid_region.0.max`") && outside.contains("inside the tank"), "{outside}");
+    assert!(
+        outside.contains("field `fluid_region.0.max`") && outside.contains("inside the tank"),
+        "{outside}"
+    );
     let coarse = bad(|t| t.replace("max = [0.05715, 0.1143]", "max = [0.005, 0.1143]"));
     assert!(coarse.contains("particle spacings across"), "{coarse}");
     let probe = bad(|t| t.replace("position = [0.0, 0.005715]", "position = [0.5, 0.005715]"));
-    assert!(probe.contains("field `probes.pressure.0.position`") && probe.contains("outside the tank"), "{probe}");
+    assert!(
+        probe.contains("field `probes.pressure.0.position`") && probe.contains("outside the tank"),
+        "{probe}"
+    );
     let missing = bad(|t| t.replace("[tank]", "[tank_box]"));
     assert!(missing.contains("bad.toml:"), "{missing}");
     let ratio = bad(|t| t.replace("smoothing_ratio = 1.2", "smoothing_ratio = 3.0"));
@@ -197,18 +251,37 @@ fn the_cli_rejects_a_bad_case_without_writing_anything() {
     std::fs::create_dir_all(&dir).unwrap();
     let case_file = dir.join("bad.toml");
     let text = std::fs::read_to_string(case_path("dam_break_2d.toml")).unwrap();
-    std::fs::write(&case_file, text.replace("spacing = 0.0028575", "spacing = -0.01")).unwrap();
+    std::fs::write(
+        &case_file,
+        text.replace("spacing = 0.0028575", "spacing = -0.01"),
+    )
+    .unwrap();
     let out = dir.join("out");
     let status = std::process::Command::new(env!("CARGO_BIN_EXE_isph"))
-        .args(["run", case_file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"])
+        .args([
+            "run",
+            case_file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ])
         .output()
         .unwrap();
     assert!(!status.status.success());
     let stderr = String::from_utf8_lossy(&status.stderr);
-    assert!(stderr.contains("bad.toml:15: field `particles.spacing`"), "{stderr}");
-    assert!(!out.exists(), "an output folder was created for a rejected case");
+    assert!(
+        stderr.contains("bad.toml:15: field `particles.spacing`"),
+        "{stderr}"
+    );
+    assert!(
+        !out.exists(),
+        "an output folder was created for a rejected case"
+    );
     let check = std::process::Command::new(env!("CARGO_BIN_EXE_isph"))
-        .args(["check", case_path("hydrostatic_tank_2d.toml").to_str().unwrap()])
+        .args([
+            "check",
+            case_path("hydrostatic_tank_2d.toml").to_str().unwrap(),
+        ])
         .output()
         .unwrap();
     assert!(check.status.success());
@@ -221,18 +294,27 @@ fn results_do_not_depend_on_the_thread_count() {
     let mut loaded = load("dam_break_2d.toml");
     loaded.case.particles.spacing = 0.0028575;
     let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         pool.install(|| {
             let (mut sim, _) = simulation(&loaded);
             for _ in 0..60 {
                 sim.step().unwrap();
             }
-            (sim.particles.position.clone(), sim.particles.pressure.clone())
+            (
+                sim.particles.position.clone(),
+                sim.particles.pressure.clone(),
+            )
         })
     };
     let (p1, q1) = run(1);
     let (p2, q2) = run(2);
-    assert!(p1 == p2 && q1 == q2, "positions or pressures differ between 1 and 2 threads");
+    assert!(
+        p1 == p2 && q1 == q2,
+        "positions or pressures differ between 1 and 2 threads"
+    );
 }
 
 #[test]
@@ -244,9 +326,16 @@ fn probes_read_hydrostatic_pressure_and_the_surface() {
         sim.step().unwrap();
     }
     let value = |name: &str| {
-        resolved.probes.iter().find(|(n, _)| n == name).map(|(_, p)| p.sample(&sim)).unwrap()
+        resolved
+            .probes
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, p)| p.sample(&sim))
+            .unwrap()
     };
-    let Probe::Elevation { .. } = resolved.probes[2].1 else { panic!("third probe is the gauge") };
+    let Probe::Elevation { .. } = resolved.probes[2].1 else {
+        panic!("third probe is the gauge")
+    };
     // Surface at the top of the particle volumes, H = 0.5 m, within half a spacing.
     let eta = value("eta_centre");
     assert!((eta - 0.5).abs() < 0.01, "elevation {eta}");
@@ -254,5 +343,8 @@ fn probes_read_hydrostatic_pressure_and_the_surface() {
     // 3 % of ρ0 g H/2 covers the interpolation over particles at ±h.
     let mid = value("p_mid_depth");
     let expected = 1000.0 * 9.81 * (0.25 - 0.01);
-    assert!((mid - expected).abs() < 0.03 * 2452.5, "mid-depth pressure {mid} vs {expected}");
+    assert!(
+        (mid - expected).abs() < 0.03 * 2452.5,
+        "mid-depth pressure {mid} vs {expected}"
+    );
 }

@@ -23,9 +23,15 @@ impl BoundaryMotion {
         match self {
             BoundaryMotion::Fixed => {
                 let b = particles.boundary();
-                let (pos, star) = (&particles.position[b.clone()], &mut particles.position_star[b.clone()]);
+                let (pos, star) = (
+                    &particles.position[b.clone()],
+                    &mut particles.position_star[b.clone()],
+                );
                 star.copy_from_slice(pos);
-                let (vel, vstar) = (&particles.velocity[b.clone()], &mut particles.velocity_star[b]);
+                let (vel, vstar) = (
+                    &particles.velocity[b.clone()],
+                    &mut particles.velocity_star[b],
+                );
                 vstar.copy_from_slice(vel);
             }
         }

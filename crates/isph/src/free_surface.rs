@@ -41,7 +41,11 @@ impl Default for FreeSurface {
 }
 
 /// First moment `f_i = Σ_{j≠i} (r_j − r_i) W_ij / (h Σ_j W_ij)` (self included below) [-].
-pub fn first_moment<const D: usize>(list: &NeighborList<D>, kernel: &Kernel<D>, i: usize) -> Vector<D> {
+pub fn first_moment<const D: usize>(
+    list: &NeighborList<D>,
+    kernel: &Kernel<D>,
+    i: usize,
+) -> Vector<D> {
     let (_, geo) = list.row(i);
     let mut num = Vector::<D>::zeros();
     let mut den = kernel.value(0.0);
@@ -114,7 +118,15 @@ mod tests {
         assert!((first_moment(&list, &kernel, top).norm() - 0.232).abs() < 1e-3);
         assert!((first_moment(&list, &kernel, below).norm() - 0.006).abs() < 1e-3);
         let mut flags = vec![false; pos.len()];
-        detect(&FreeSurface::default(), &list, &kernel, 1.0, &rho, 0..pos.len(), &mut flags);
+        detect(
+            &FreeSurface::default(),
+            &list,
+            &kernel,
+            1.0,
+            &rho,
+            0..pos.len(),
+            &mut flags,
+        );
         assert!(flags[top] && !flags[below] && !flags[inner]);
     }
 }

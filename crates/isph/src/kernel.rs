@@ -141,7 +141,12 @@ mod tests {
     fn gradient_matches_finite_differences() {
         let k = Kernel::<3>::new(0.5);
         let eps = 1e-6;
-        for &(x, y, z) in &[(0.1, 0.2, -0.05), (0.4, -0.3, 0.2), (0.7, 0.1, 0.3), (-0.2, 0.05, 0.6)] {
+        for &(x, y, z) in &[
+            (0.1, 0.2, -0.05),
+            (0.4, -0.3, 0.2),
+            (0.7, 0.1, 0.3),
+            (-0.2, 0.05, 0.6),
+        ] {
             let p = Vector::<3>::new(x, y, z);
             let g = k.gradient(&p, p.norm());
             for c in 0..3 {
@@ -151,7 +156,11 @@ mod tests {
                 b[c] -= eps;
                 let fd = (k.value(a.norm()) - k.value(b.norm())) / (2.0 * eps);
                 // Central differences: truncation O(eps²·W''') ≈ 1e-11, rounding ≈ 1e-10 / eps.
-                assert!((fd - g[c]).abs() < 1e-6, "component {c}: fd {fd} vs {}", g[c]);
+                assert!(
+                    (fd - g[c]).abs() < 1e-6,
+                    "component {c}: fd {fd} vs {}",
+                    g[c]
+                );
             }
         }
         let k2 = Kernel::<2>::new(0.5);
@@ -159,6 +168,10 @@ mod tests {
         assert_eq!(k2.derivative(1.0), 0.0);
         // Continuity of W and dW/dr at q = 1.
         assert_relative_eq!(k2.value(0.5 - 1e-12), k2.value(0.5 + 1e-12), epsilon = 1e-9);
-        assert_relative_eq!(k2.derivative(0.5 - 1e-12), k2.derivative(0.5 + 1e-12), epsilon = 1e-8);
+        assert_relative_eq!(
+            k2.derivative(0.5 - 1e-12),
+            k2.derivative(0.5 + 1e-12),
+            epsilon = 1e-8
+        );
     }
 }

@@ -57,8 +57,13 @@ where
 /// disjoint mutable slices and its own element of `per_row`. Rows are split recursively with
 /// `rayon::join`, so nothing is allocated and each row is written by exactly one task (gather,
 /// never scatter).
-pub fn par_rows_mut<A, B, C, F>(offsets: &[usize], a: &mut [A], b: &mut [B], per_row: &mut [C], f: &F)
-where
+pub fn par_rows_mut<A, B, C, F>(
+    offsets: &[usize],
+    a: &mut [A],
+    b: &mut [B],
+    per_row: &mut [C],
+    f: &F,
+) where
     A: Send,
     B: Send,
     C: Send,
@@ -95,8 +100,32 @@ where
         let (b_lo, b_hi) = rows.b.split_at_mut(cut);
         let (c_lo, c_hi) = rows.c.split_at_mut(mid - lo);
         rayon::join(
-            || split(offsets, lo, mid, Rows { a: a_lo, b: b_lo, c: c_lo }, f),
-            || split(offsets, mid, hi, Rows { a: a_hi, b: b_hi, c: c_hi }, f),
+            || {
+                split(
+                    offsets,
+                    lo,
+                    mid,
+                    Rows {
+                        a: a_lo,
+                        b: b_lo,
+                        c: c_lo,
+                    },
+                    f,
+                )
+            },
+            || {
+                split(
+                    offsets,
+                    mid,
+                    hi,
+                    Rows {
+                        a: a_hi,
+                        b: b_hi,
+                        c: c_hi,
+                    },
+                    f,
+                )
+            },
         );
     }
     let n_rows = offsets.len().saturating_sub(1);
@@ -188,9 +217,17 @@ mod tests {
 
     #[test]
     fn reductions_do_not_depend_on_thread_count() {
-        let a: Vec<Real> = (0..100_003).map(|k| ((k * 7919) % 1000) as Real * 1e-3 + 0.1).collect();
-        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
-        let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        let a: Vec<Real> = (0..100_003)
+            .map(|k| ((k * 7919) % 1000) as Real * 1e-3 + 0.1)
+            .collect();
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let two = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
         let d1 = one.install(|| dot(&a, &a));
         let d2 = two.install(|| dot(&a, &a));
         assert_eq!(d1.to_bits(), d2.to_bits());

@@ -90,7 +90,8 @@ pub fn viscous<const D: usize, N: Fn(usize) -> Real + Sync>(
         for (&j, g) in js.iter().zip(geo) {
             let j = j as usize;
             let u_ij = velocity[i] - velocity[j];
-            let s = (nu(i) + nu(j)) * u_ij.dot(&g.r_ij) / ((density.at(i) + density.at(j)) * (g.r2() + eta2));
+            let s = (nu(i) + nu(j)) * u_ij.dot(&g.r_ij)
+                / ((density.at(i) + density.at(j)) * (g.r2() + eta2));
             a += g.grad() * s;
         }
         *acc = a * factor;
@@ -355,7 +356,16 @@ mod tests {
         let phi: Vec<Real> = pos.iter().map(|p| p[1]).collect();
         let i = nearest(&pos, Vector::<2>::zeros());
         let mut out = [Vector::<2>::zeros()];
-        gradient(Gradient::StandardSph, Correction::new(1e-2, 1.3), &list, &phi, 1.0, DensityField::Rest(1.0), i..i + 1, &mut out);
+        gradient(
+            Gradient::StandardSph,
+            Correction::new(1e-2, 1.3),
+            &list,
+            &phi,
+            1.0,
+            DensityField::Rest(1.0),
+            i..i + 1,
+            &mut out,
+        );
         assert!((out[0][1] - 1.0).abs() > 0.1, "got {}", out[0][1]);
     }
 
@@ -374,7 +384,8 @@ mod tests {
             .iter()
             .zip(geo)
             .map(|(&j, g)| {
-                laplacian_coefficient(g, mass, rho0, rho0, eta2) * (phi(&pos[j as usize]) - phi(&pos[i]))
+                laplacian_coefficient(g, mass, rho0, rho0, eta2)
+                    * (phi(&pos[j as usize]) - phi(&pos[i]))
             })
             .sum::<Real>()
     }
@@ -402,9 +413,21 @@ mod tests {
         let mut list = NeighborList::<2>::default();
         list.build(&kernel, &pos, kernel.support());
         let i = nearest(&pos, Vector::<2>::zeros());
-        let vel: Vec<Vector<2>> = pos.iter().map(|p| Vector::<2>::new(p[1] * p[1], 0.0)).collect();
+        let vel: Vec<Vector<2>> = pos
+            .iter()
+            .map(|p| Vector::<2>::new(p[1] * p[1], 0.0))
+            .collect();
         let mut out = [Vector::<2>::zeros()];
-        viscous(&list, &kernel, 1.0, DensityField::Rest(1.0), |_| 1.0, &vel, i..i + 1, &mut out);
+        viscous(
+            &list,
+            &kernel,
+            1.0,
+            DensityField::Rest(1.0),
+            |_| 1.0,
+            &vel,
+            i..i + 1,
+            &mut out,
+        );
         out[0][0]
     }
 
@@ -424,10 +447,20 @@ mod tests {
         let kernel = Kernel::<2>::new(1.3);
         let mut list = NeighborList::<2>::default();
         list.build(&kernel, &pos, kernel.support());
-        let vel: Vec<Vector<2>> = pos.iter().map(|p| Vector::<2>::new(2.0 * p[0], p[1])).collect();
+        let vel: Vec<Vector<2>> = pos
+            .iter()
+            .map(|p| Vector::<2>::new(2.0 * p[0], p[1]))
+            .collect();
         let i = nearest(&pos, Vector::<2>::zeros());
         let mut out = [0.0];
-        divergence(&list, 1.0, DensityField::Rest(1.0), &vel, i..i + 1, &mut out);
+        divergence(
+            &list,
+            1.0,
+            DensityField::Rest(1.0),
+            &vel,
+            i..i + 1,
+            &mut out,
+        );
         // Σ_j V_j r_ij ⊗ ∇W_ij = −I only up to the lattice-sum error of the first moment, which
         // is 1.05 % at h = 1.3 Δx on a square lattice (measured here: 3.0316); 2 % bounds it.
         assert!((out[0] - 3.0).abs() < 0.06, "{}", out[0]);

@@ -158,7 +158,10 @@ impl<const D: usize> Particles<D> {
 
     /// Number of fluid particles flagged as free surface.
     pub fn n_free_surface(&self) -> usize {
-        self.free_surface[self.fluid()].iter().filter(|&&s| s).count()
+        self.free_surface[self.fluid()]
+            .iter()
+            .filter(|&&s| s)
+            .count()
     }
 
     /// Re-orders the fluid range: the fluid particle now at fluid-local index `k` moves from
@@ -168,8 +171,16 @@ impl<const D: usize> Particles<D> {
         debug_assert_eq!(order.len(), f.len());
         permute(&mut self.position[f.clone()], order, &mut scratch.vectors);
         permute(&mut self.velocity[f.clone()], order, &mut scratch.vectors);
-        permute(&mut self.position_star[f.clone()], order, &mut scratch.vectors);
-        permute(&mut self.velocity_star[f.clone()], order, &mut scratch.vectors);
+        permute(
+            &mut self.position_star[f.clone()],
+            order,
+            &mut scratch.vectors,
+        );
+        permute(
+            &mut self.velocity_star[f.clone()],
+            order,
+            &mut scratch.vectors,
+        );
         permute(&mut self.pressure[f.clone()], order, &mut scratch.reals);
         permute(&mut self.density[f.clone()], order, &mut scratch.reals);
         permute(&mut self.free_surface[f.clone()], order, &mut scratch.flags);

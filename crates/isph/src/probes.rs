@@ -53,7 +53,11 @@ impl<const D: usize> Probe<D> {
 }
 
 /// Calls `f(j, W(|x − r_j|))` for the particles within `2h` of `x` (current positions).
-fn for_each_near<const D: usize, F: FnMut(usize, Real)>(sim: &Simulation<D>, x: &Vector<D>, mut f: F) {
+fn for_each_near<const D: usize, F: FnMut(usize, Real)>(
+    sim: &Simulation<D>,
+    x: &Vector<D>,
+    mut f: F,
+) {
     let support = sim.kernel.support();
     let pos = &sim.particles.position;
     sim.neighbors.grid().for_each_candidate(x, |j| {
@@ -89,7 +93,11 @@ fn concentration<const D: usize>(sim: &Simulation<D>, x: &Vector<D>) -> Real {
 
 fn elevation_at<const D: usize>(sim: &Simulation<D>, station: &Vector<D>, bottom: Real) -> Real {
     let p = &sim.particles;
-    let top = p.fluid().map(|i| p.position[i][D - 1]).fold(bottom, Real::max) + sim.kernel.support();
+    let top = p
+        .fluid()
+        .map(|i| p.position[i][D - 1])
+        .fold(bottom, Real::max)
+        + sim.kernel.support();
     let step = 0.25 * sim.params.spacing;
     let mut x = *station;
     let mut y = bottom;

@@ -50,11 +50,7 @@ pub struct Geometry<const D: usize> {
 
 /// Number of lattice cells of `tank` along each axis (rounded to the nearest whole cell).
 pub fn cells_per_axis<const D: usize>(tank: &Aabb<D>, spacing: Real) -> [i64; D] {
-    let mut n = [0i64; D];
-    for c in 0..D {
-        n[c] = ((tank.max[c] - tank.min[c]) / spacing).round() as i64;
-    }
-    n
+    std::array::from_fn(|c| ((tank.max[c] - tank.min[c]) / spacing).round() as i64)
 }
 
 /// Builds the particle store of a geometry with rest density `rho0` [kg m⁻³]
@@ -63,7 +59,9 @@ pub fn build<const D: usize>(geometry: &Geometry<D>, rho0: Real) -> Particles<D>
     let dx = geometry.spacing;
     let n = cells_per_axis(&geometry.tank, dx);
     let layers = 1 + geometry.dummy_layers as i64;
-    let centre = |k: &[i64; D]| Vector::<D>::from_fn(|c, _| geometry.tank.min[c] + (k[c] as Real + 0.5) * dx);
+    let centre = |k: &[i64; D]| {
+        Vector::<D>::from_fn(|c, _| geometry.tank.min[c] + (k[c] as Real + 0.5) * dx)
+    };
     let mut walls = Vec::new();
     let mut dummies = Vec::new();
     let mut wall_index = std::collections::HashMap::new();
@@ -73,7 +71,15 @@ pub fn build<const D: usize>(geometry: &Geometry<D>, rho0: Real) -> Particles<D>
         &std::array::from_fn(|c| if c == D - 1 { n[c] } else { n[c] + layers }),
         |k| {
             let depth = (0..D)
-                .map(|c| if k[c] < 0 { -k[c] } else if k[c] >= n[c] { k[c] - n[c] + 1 } else { 0 })
+                .map(|c| {
+                    if k[c] < 0 {
+                        -k[c]
+                    } else if k[c] >= n[c] {
+                        k[c] - n[c] + 1
+                    } else {
+                        0
+                    }
+                })
                 .max()
                 .unwrap_or(0);
             if depth == 0 {

@@ -167,7 +167,9 @@ impl Shifting {
         let slope_inner = kernel.derivative(inner);
         let cap = max_shift * spacing;
         scratch.shift.resize(fluid.len(), Vector::<D>::zeros());
-        scratch.velocity_gradient.resize(fluid.len(), Matrix::<D>::zeros());
+        scratch
+            .velocity_gradient
+            .resize(fluid.len(), Matrix::<D>::zeros());
         let vel: &[Vector<D>] = velocity;
         let n_tangential: usize = scratch
             .shift
@@ -186,7 +188,8 @@ impl Shifting {
                     }
                     n_near += 1;
                     let tensile = 1.0 + r * (g.w / w_dx).powi(n);
-                    grad_c += g.r_ij * (volume * tensile * repulsive_factor(g.f, g.r2(), inner, slope_inner));
+                    grad_c += g.r_ij
+                        * (volume * tensile * repulsive_factor(g.f, g.r2(), inner, slope_inner));
                     div_r -= volume * g.r_ij.dot(&g.grad());
                 }
                 *grad_u = velocity_gradient(js, geo, vel, i, |j| fluid.contains(&j), correction);
@@ -194,14 +197,17 @@ impl Shifting {
                     *shift = Vector::<D>::zeros();
                     return 0;
                 }
-                let d_coef = if velocity_scaled { a * h * vel[i].norm() * dt } else { a * h * h };
+                let d_coef = if velocity_scaled {
+                    a * h * vel[i].norm() * dt
+                } else {
+                    a * h * h
+                };
                 let mut delta = -grad_c * d_coef;
                 let near_surface = free_surface[i]
                     || div_r < div_r_threshold
-                    || js
-                        .iter()
-                        .zip(geo)
-                        .any(|(&j, g)| g.w > 0.0 && fluid.contains(&(j as usize)) && free_surface[j as usize]);
+                    || js.iter().zip(geo).any(|(&j, g)| {
+                        g.w > 0.0 && fluid.contains(&(j as usize)) && free_surface[j as usize]
+                    });
                 if near_surface {
                     let norm = grad_c.norm();
                     if norm > 0.0 {
@@ -286,7 +292,10 @@ mod tests {
         let mut scratch = ShiftScratch::default();
         Shifting::default().apply(&inputs, &mut pos, &mut vel, &mut scratch);
         let moved = pos[centre] - before;
-        assert!(moved.dot(&eps) < 0.0, "moved {moved:?} for displacement {eps:?}");
+        assert!(
+            moved.dot(&eps) < 0.0,
+            "moved {moved:?} for displacement {eps:?}"
+        );
         assert!(moved.norm() < eps.norm(), "overshoot: moved {moved:?}");
     }
 }

@@ -10,10 +10,10 @@ use crate::particles::{ParticleKind, Particles, ReorderScratch};
 use crate::pressure::assemble::{Assembly, AssemblyParams, WallCondition};
 use crate::pressure::solve::{BiCgStab, SolveError, SolveInfo, SolverParams};
 use crate::pressure::source::Source;
-use crate::shifting::{ShiftInputs, ShiftReport, ShiftScratch, Shifting};
 use crate::setup::Aabb;
-use crate::turbulence::Turbulence;
+use crate::shifting::{ShiftInputs, ShiftReport, ShiftScratch, Shifting};
 use crate::time_step::{TimeStepLimit, TimeStepParams};
+use crate::turbulence::Turbulence;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -207,7 +207,8 @@ impl<const D: usize> Simulation<D> {
 
     fn refresh_neighbors(&mut self) {
         let radius = self.search_radius();
-        self.neighbors.build(&self.kernel, &self.particles.position, radius);
+        self.neighbors
+            .build(&self.kernel, &self.particles.position, radius);
     }
 
     /// One projection step (method.md §5; Shao & Lo 2003, Zhang et al. 2018), stages S0–S11.
@@ -219,7 +220,8 @@ impl<const D: usize> Simulation<D> {
         self.reorder_if_due();
         self.refresh_neighbors(); // pairs at r^n
         self.predict(dt); // S2
-        self.neighbors.evaluate(&self.kernel, &self.particles.position_star); // S3
+        self.neighbors
+            .evaluate(&self.kernel, &self.particles.position_star); // S3
         self.sum_density();
         self.detect_free_surface();
         self.evaluate_source(dt); // S4
@@ -227,8 +229,11 @@ impl<const D: usize> Simulation<D> {
         let ppe = self.solve_pressure()?; // S6 (S7: dummy rows are part of the solve)
         let n_gradient_fallbacks = self.correct_and_advance(dt); // S7, S8
         let shift = self.shift(dt); // S9
-        let n_wall_corrections =
-            boundary::enforce_non_penetration(&mut self.particles, &self.neighbors, self.params.spacing);
+        let n_wall_corrections = boundary::enforce_non_penetration(
+            &mut self.particles,
+            &self.neighbors,
+            self.params.spacing,
+        );
         self.time = t_next; // S11
         self.steps += 1;
         self.check_domain()?;
@@ -252,9 +257,12 @@ impl<const D: usize> Simulation<D> {
     fn select_time_step(&self) -> crate::time_step::TimeStep {
         let p = &self.particles;
         let u_max = max_by(p.len(), |i| p.velocity[i].norm());
-        self.params
-            .time_step
-            .select(self.kernel.smoothing_length(), u_max, self.params.viscosity, self.f_max)
+        self.params.time_step.select(
+            self.kernel.smoothing_length(),
+            u_max,
+            self.params.viscosity,
+            self.f_max,
+        )
     }
 
     fn reorder_if_due(&mut self) {
@@ -264,7 +272,8 @@ impl<const D: usize> Simulation<D> {
         }
         let fluid = self.particles.fluid();
         self.neighbors.cell_order(fluid, &mut self.scratch.order);
-        self.particles.reorder_fluid(&self.scratch.order, &mut self.scratch.reorder);
+        self.particles
+            .reorder_fluid(&self.scratch.order, &mut self.scratch.reorder);
     }
 
     /// S2: `u* = u^n + Δt (g + ν∇²u^n)`, `r* = r^n + Δt u*` for fluid particles (eq. 7.1).
@@ -313,7 +322,13 @@ impl<const D: usize> Simulation<D> {
     /// S3: summation density `ρ*` of every particle at `r*` (eq. 3.1).
     fn sum_density(&mut self) {
         let n = self.particles.len();
-        operators::density_summation(&self.neighbors, &self.kernel, self.particles.mass, 0..n, &mut self.particles.density);
+        operators::density_summation(
+            &self.neighbors,
+            &self.kernel,
+            self.particles.mass,
+            0..n,
+            &mut self.particles.density,
+        );
     }
 
     /// S3: free-surface flags (eq. 4.1–4.2) of the fluid particles, and of the wall particles:
@@ -335,7 +350,10 @@ impl<const D: usize> Simulation<D> {
     }
 
     fn correction(&self) -> Correction {
-        Correction::new(self.params.method.moment_guard, self.kernel.smoothing_length())
+        Correction::new(
+            self.params.method.moment_guard,
+            self.kernel.smoothing_length(),
+        )
     }
 
     fn operator_density(&self) -> DensityField<'_> {
@@ -360,10 +378,13 @@ impl<const D: usize> Simulation<D> {
         );
         let s = &mut self.scratch;
         s.source.resize(n, 0.0);
-        self.params
-            .method
-            .source
-            .evaluate(dt, self.params.rest_density, &self.particles.density, &div, &mut s.source);
+        self.params.method.source.evaluate(
+            dt,
+            self.params.rest_density,
+            &self.particles.density,
+            &div,
+            &mut s.source,
+        );
         s.divergence = div;
     }
 
@@ -399,12 +420,27 @@ impl<const D: usize> Simulation<D> {
         match result {
             Ok(info) => Ok((info, true)),
             Err(
-                SolveError::NotConverged { iterations, residual, .. }
-                | SolveError::Breakdown { iterations, residual, .. },
-            ) if self.params.on_solver_failure == FailurePolicy::Warn => {
-                Ok((SolveInfo { iterations, residual }, false))
-            }
-            Err(source) => Err(StepError::PressureNotConverged { time: self.time, source }),
+                SolveError::NotConverged {
+                    iterations,
+                    residual,
+                    ..
+                }
+                | SolveError::Breakdown {
+                    iterations,
+                    residual,
+                    ..
+                },
+            ) if self.params.on_solver_failure == FailurePolicy::Warn => Ok((
+                SolveInfo {
+                    iterations,
+                    residual,
+                },
+                false,
+            )),
+            Err(source) => Err(StepError::PressureNotConverged {
+                time: self.time,
+                source,
+            }),
         }
     }
 
@@ -462,7 +498,8 @@ impl<const D: usize> Simulation<D> {
         if self.params.method.shifting == Shifting::None {
             return ShiftReport::default();
         }
-        self.neighbors.evaluate(&self.kernel, &self.particles.position);
+        self.neighbors
+            .evaluate(&self.kernel, &self.particles.position);
         let correction = self.correction();
         let p = &mut self.particles;
         let occupies = &mut self.scratch.occupies;
@@ -485,10 +522,12 @@ impl<const D: usize> Simulation<D> {
             correction,
             dt,
         };
-        self.params
-            .method
-            .shifting
-            .apply(&inputs, &mut p.position, &mut p.velocity, &mut self.scratch.shift)
+        self.params.method.shifting.apply(
+            &inputs,
+            &mut p.position,
+            &mut p.velocity,
+            &mut self.scratch.shift,
+        )
     }
 
     fn check_domain(&self) -> Result<(), StepError> {
@@ -520,7 +559,13 @@ impl<const D: usize> Simulation<D> {
         let div = &self.scratch.divergence;
         (
             max_by(n, |k| if interior(k) { div[f0 + k].abs() } else { 0.0 }),
-            max_by(n, |k| if interior(k) { (p.density[f0 + k] / rho0 - 1.0).abs() } else { 0.0 }),
+            max_by(n, |k| {
+                if interior(k) {
+                    (p.density[f0 + k] / rho0 - 1.0).abs()
+                } else {
+                    0.0
+                }
+            }),
         )
     }
 

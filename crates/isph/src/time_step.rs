@@ -47,20 +47,38 @@ impl TimeStepParams {
     /// largest non-pressure acceleration `f_max` [m s⁻²].
     pub fn select(&self, h: Real, u_max: Real, nu: Real, f_max: Real) -> TimeStep {
         let candidates = [
-            (self.cfl * h / u_max.max(self.velocity_scale), TimeStepLimit::Cfl),
             (
-                if nu > 0.0 { self.viscous * h * h / nu } else { Real::INFINITY },
+                self.cfl * h / u_max.max(self.velocity_scale),
+                TimeStepLimit::Cfl,
+            ),
+            (
+                if nu > 0.0 {
+                    self.viscous * h * h / nu
+                } else {
+                    Real::INFINITY
+                },
                 TimeStepLimit::Viscous,
             ),
             (
-                if f_max > 0.0 { self.force * (h / f_max).sqrt() } else { Real::INFINITY },
+                if f_max > 0.0 {
+                    self.force * (h / f_max).sqrt()
+                } else {
+                    Real::INFINITY
+                },
                 TimeStepLimit::Force,
             ),
             (self.dt_max, TimeStepLimit::Maximum),
         ];
-        let (dt, limit) = candidates
-            .into_iter()
-            .fold((Real::INFINITY, TimeStepLimit::Maximum), |best, c| if c.0 < best.0 { c } else { best });
+        let (dt, limit) =
+            candidates
+                .into_iter()
+                .fold((Real::INFINITY, TimeStepLimit::Maximum), |best, c| {
+                    if c.0 < best.0 {
+                        c
+                    } else {
+                        best
+                    }
+                });
         TimeStep { dt, limit }
     }
 }
@@ -81,7 +99,10 @@ mod tests {
         let h = 0.01;
         let s = p.select(h, 0.5, 1e-6, 9.81);
         assert_eq!(s.limit, TimeStepLimit::Cfl);
-        assert!((s.dt - 0.1 * 0.01 / 1.0).abs() < 1e-15, "u_ref bounds u_max from below");
+        assert!(
+            (s.dt - 0.1 * 0.01 / 1.0).abs() < 1e-15,
+            "u_ref bounds u_max from below"
+        );
         let fast = p.select(h, 5.0, 1e-6, 9.81);
         assert!((fast.dt - 0.1 * 0.01 / 5.0).abs() < 1e-15);
         let viscous = p.select(h, 0.5, 1.0, 9.81);

@@ -2,8 +2,8 @@
 //! in ISPH by Shao & Lo (2003, after Gotoh, Shibahara & Sakai 2001).
 
 use crate::math::Real;
-use crate::neighbors::NeighborList;
 use crate::math::Vector;
+use crate::neighbors::NeighborList;
 use crate::operators::{velocity_gradient, Correction};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};

@@ -52,7 +52,9 @@ impl<const D: usize> CellGrid<D> {
         self.cell_of
             .par_iter_mut()
             .zip(positions.par_iter())
-            .for_each(|(cell, p)| *cell = linear_index(&cell_coords(p, &origin, cell_size, &dims), &dims));
+            .for_each(|(cell, p)| {
+                *cell = linear_index(&cell_coords(p, &origin, cell_size, &dims), &dims)
+            });
         self.counts.clear();
         self.counts.resize(n_cells, 0);
         for &c in &self.cell_of {

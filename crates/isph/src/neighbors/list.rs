@@ -73,26 +73,38 @@ impl<const D: usize> NeighborList<D> {
                 f: 0.0,
             },
         );
-        par_rows_mut(&self.offsets, &mut self.j, &mut self.geometry, &mut self.counts, &|i, js, geo, _| {
-            let mut k = 0;
-            grid.for_each_candidate(&positions[i], |j| {
-                let r_ij = positions[i] - positions[j];
-                if j != i && r_ij.norm_squared() < r2max {
-                    js[k] = j as u32;
-                    geo[k] = pair(kernel, r_ij);
-                    k += 1;
-                }
-            });
-        });
+        par_rows_mut(
+            &self.offsets,
+            &mut self.j,
+            &mut self.geometry,
+            &mut self.counts,
+            &|i, js, geo, _| {
+                let mut k = 0;
+                grid.for_each_candidate(&positions[i], |j| {
+                    let r_ij = positions[i] - positions[j];
+                    if j != i && r_ij.norm_squared() < r2max {
+                        js[k] = j as u32;
+                        geo[k] = pair(kernel, r_ij);
+                        k += 1;
+                    }
+                });
+            },
+        );
     }
 
     /// Re-evaluates `r_ij`, `W_ij`, `F_ij` of every cached pair at `positions`.
     pub fn evaluate(&mut self, kernel: &Kernel<D>, positions: &[Vector<D>]) {
-        par_rows_mut(&self.offsets, &mut self.j, &mut self.geometry, &mut self.counts, &|i, js, geo, _| {
-            for (g, &j) in geo.iter_mut().zip(js.iter()) {
-                *g = pair(kernel, positions[i] - positions[j as usize]);
-            }
-        });
+        par_rows_mut(
+            &self.offsets,
+            &mut self.j,
+            &mut self.geometry,
+            &mut self.counts,
+            &|i, js, geo, _| {
+                for (g, &j) in geo.iter_mut().zip(js.iter()) {
+                    *g = pair(kernel, positions[i] - positions[j as usize]);
+                }
+            },
+        );
     }
 
     /// Search radius of the last build [m].
@@ -150,7 +162,11 @@ fn pair<const D: usize>(kernel: &Kernel<D>, r_ij: Vector<D>) -> PairGeometry<D> 
     PairGeometry {
         r_ij,
         w: kernel.value(r),
-        f: if r > 0.0 { kernel.derivative(r) / r } else { 0.0 },
+        f: if r > 0.0 {
+            kernel.derivative(r) / r
+        } else {
+            0.0
+        },
     }
 }
 
@@ -160,7 +176,9 @@ mod tests {
 
     /// Deterministic pseudo-random numbers in [0, 1) (64-bit LCG, Knuth's constants).
     pub(crate) fn lcg(state: &mut u64) -> Real {
-        *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (*state >> 11) as Real / (1u64 << 53) as Real
     }
 
@@ -216,7 +234,11 @@ mod tests {
         list.cell_order(0..positions.len(), &mut order);
         let mut seen = order.clone();
         seen.sort_unstable();
-        assert_eq!(seen, (0..700).collect::<Vec<u32>>(), "cell order is a permutation");
+        assert_eq!(
+            seen,
+            (0..700).collect::<Vec<u32>>(),
+            "cell order is a permutation"
+        );
         positions = order.iter().map(|&k| positions[k as usize]).collect();
         check(&positions, 0.08);
     }

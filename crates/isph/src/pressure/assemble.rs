@@ -21,7 +21,9 @@ use super::csr::Csr;
 use crate::kernel::Kernel;
 use crate::math::{par_rows_mut, prefix_sum, Real, Vector};
 use crate::neighbors::NeighborList;
-use crate::operators::{laplacian_coefficient, ma_weight, moment_inverse, Correction, DensityField};
+use crate::operators::{
+    laplacian_coefficient, ma_weight, moment_inverse, Correction, DensityField,
+};
 use crate::particles::{ParticleKind, Particles};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -108,13 +110,16 @@ impl Assembly {
         });
         self.lengths.resize(n, 0);
         let kinds = &self.kinds;
-        self.lengths.par_iter_mut().enumerate().for_each(|(i, len)| {
-            *len = match kinds[i] {
-                RowKind::Dirichlet => 1,
-                RowKind::Dummy => 2,
-                _ => 1 + list.row(i).0.len(),
-            };
-        });
+        self.lengths
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(i, len)| {
+                *len = match kinds[i] {
+                    RowKind::Dirichlet => 1,
+                    RowKind::Dummy => 2,
+                    _ => 1 + list.row(i).0.len(),
+                };
+            });
         prefix_sum(&self.lengths, &mut self.matrix.row_ptr);
         let nnz = *self.matrix.row_ptr.last().unwrap_or(&0);
         self.matrix.col.resize(nnz, 0);
@@ -141,13 +146,20 @@ impl Assembly {
                     cols[1] = w as u32;
                     vals[0] = 1.0;
                     vals[1] = -1.0;
-                    *rhs = rho0 * a_dyn.dot(&(particles.position_star[i] - particles.position_star[w]));
+                    *rhs = rho0
+                        * a_dyn.dot(&(particles.position_star[i] - particles.position_star[w]));
                     return;
                 }
                 RowKind::Laplacian => {
                     let mut diag = 0.0;
                     for (k, (&j, g)) in js.iter().zip(geo).enumerate() {
-                        let a = laplacian_coefficient(g, mass, density.at(i), density.at(j as usize), eta2);
+                        let a = laplacian_coefficient(
+                            g,
+                            mass,
+                            density.at(i),
+                            density.at(j as usize),
+                            eta2,
+                        );
                         cols[k + 1] = j;
                         vals[k + 1] = -a;
                         diag += a;
@@ -214,7 +226,10 @@ fn row_kind<const D: usize>(
             }
         }
         ParticleKind::Wall => {
-            let wet = js.iter().zip(geo).any(|(&j, g)| g.w > 0.0 && fluid.contains(&(j as usize)));
+            let wet = js
+                .iter()
+                .zip(geo)
+                .any(|(&j, g)| g.w > 0.0 && fluid.contains(&(j as usize)));
             if !wet {
                 return RowKind::Dirichlet;
             }

@@ -37,7 +37,14 @@ impl Source {
 
     /// Fills `out[i] = α (ρ0 − ρ*_i)/(ρ0 Δt²) + (1 − α) (∇·u*)_i / Δt` [s⁻²] (theory.md eq. 6.1)
     /// from the predicted density `density` [kg m⁻³] and velocity divergence `divergence` [s⁻¹].
-    pub fn evaluate(&self, dt: Real, rho0: Real, density: &[Real], divergence: &[Real], out: &mut [Real]) {
+    pub fn evaluate(
+        &self,
+        dt: Real,
+        rho0: Real,
+        density: &[Real],
+        divergence: &[Real],
+        out: &mut [Real],
+    ) {
         let alpha = self.alpha();
         out.par_iter_mut()
             .zip(density.par_iter().zip(divergence.par_iter()))
