@@ -3,7 +3,7 @@
 
 use isph::free_surface::FreeSurface;
 use isph::math::{Real, Vector};
-use isph::operators::Gradient;
+use isph::operators::{Divergence, Gradient};
 use isph::pressure::assemble::WallCondition;
 use isph::pressure::solve::SolverParams;
 use isph::pressure::source::Source;
@@ -176,6 +176,8 @@ pub struct MethodSpec {
     pub source: Source,
     /// Pressure gradient: `"corrected_ma2008"` (default) or `"standard_sph"`.
     pub gradient: Gradient,
+    /// Velocity divergence in the source: `"monaghan1994"` (default) or `"corrected"`.
+    pub divergence: Divergence,
     /// Guard ε_M of the corrected gradient [-], in (0, 1). Default 0.01.
     pub moment_guard: Real,
     /// Free surface: `{ mixed = { beta1 = 0.85, beta2 = 0.97, gamma_f = 0.1 } }` (default) or
@@ -199,6 +201,7 @@ impl Default for MethodSpec {
         Self {
             source: Source::default(),
             gradient: Gradient::default(),
+            divergence: Divergence::default(),
             moment_guard: 0.01,
             free_surface: FreeSurface::default(),
             wall_condition: WallCondition::default(),
@@ -508,6 +511,7 @@ impl Case {
             method: Method {
                 source: self.method.source,
                 gradient: self.method.gradient,
+                divergence: self.method.divergence,
                 moment_guard: self.method.moment_guard,
                 free_surface: self.method.free_surface,
                 wall: self.method.wall_condition,

@@ -3,7 +3,7 @@
 
 use isph::free_surface::FreeSurface;
 use isph::math::Vector;
-use isph::operators::Gradient;
+use isph::operators::{Divergence, Gradient};
 use isph::pressure::assemble::WallCondition;
 use isph::pressure::solve::SolverParams;
 use isph::pressure::source::Source;
@@ -41,6 +41,7 @@ fn main() {
         method: Method {
             source: Source::Mixed { alpha: 0.05 },
             gradient: Gradient::CorrectedMa2008,
+            divergence: Divergence::Monaghan1994,
             moment_guard: 1e-2,
             free_surface: FreeSurface::default(),
             wall: WallCondition::NeumannGradient,

@@ -42,10 +42,11 @@ impl BoundaryMotion {
 /// Δx (the wall face itself is at ½).
 const CLEARANCE: Real = 0.75;
 
-/// Kinematic wall condition on positions (stage S8, docs/theory.md §5.4): a fluid particle whose
-/// centre has crossed the face of its nearest wall particle `w` — the plane `Δx/2` in front of
-/// `r_w` along `n_w` — is put back on the face, and the part of its velocity relative to the
-/// wall that points into the wall, `min(0, (u − U)·n_w)`, is removed (`u·n = U·n`).
+/// Kinematic wall condition on positions (after stages S8–S9, docs/theory.md §5.4): a fluid
+/// particle whose centre comes closer than `CLEARANCE Δx` to its nearest wall particle `w` along
+/// `n_w` (0.25 Δx in front of the wall face) is put back on that plane, and the part of its
+/// velocity relative to the wall that points into the wall, `min(0, (u − U)·n_w)`, is removed
+/// (`u·n = U·n`).
 ///
 /// The pressure alone keeps interior particles off the walls; free-surface particles carry
 /// `P = 0` and, in thin jets along a wall, nothing else stops them. Returns how many particles

@@ -66,6 +66,41 @@ pub fn divergence<const D: usize>(
     });
 }
 
+/// How the velocity divergence of the PPE source is discretised (the `divergence` key).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Divergence {
+    /// Monaghan (1994), eq. 3.2 (the paper's table).
+    #[default]
+    Monaghan1994,
+    /// Trace of the Ma (2008) corrected velocity gradient, eq. 3.2b: exact for linear velocity
+    /// fields also where the support is truncated; eq. 3.2 where the guard fires.
+    Corrected,
+}
+
+/// Corrected velocity divergence (theory.md eq. 3.2b): `(∇·u)_i = tr (∇u)_i` with the corrected
+/// velocity gradient of eq. 3.8 over all neighbours; rows whose moment matrix fails the guard
+/// keep the value already in `out` (the Monaghan form).
+pub fn corrected_divergence<const D: usize>(
+    list: &NeighborList<D>,
+    velocity: &[Vector<D>],
+    c: Correction,
+    rows: Range<usize>,
+    out: &mut [Real],
+) {
+    out.par_iter_mut().enumerate().for_each(|(k, div)| {
+        let i = rows.start + k;
+        let (js, geo) = list.row(i);
+        if let Some(minv) = moment_inverse(js, geo, |_| true, c) {
+            let mut s = Matrix::<D>::zeros();
+            for (&j, g) in js.iter().zip(geo) {
+                s += (velocity[j as usize] - velocity[i]) * ma_weight(g, c.eta2).transpose();
+            }
+            *div = (s * minv).trace();
+        }
+    });
+}
+
 /// Viscous term, Cleary & Monaghan (1999) (theory.md eq. 3.3):
 /// `(∇·(ν∇u))_i = Σ_j 2(D+2) m_j (ν_i+ν_j)/(ρ_i+ρ_j) · (u_ij·r_ij)/(r_ij²+η²) · ∇_i W_ij`
 /// [m s⁻²], with the kinematic viscosity `nu(i)` of each particle [m² s⁻¹] (laminar plus eddy

@@ -290,12 +290,72 @@ mod tests {
             dt: 1.0,
         };
         let mut scratch = ShiftScratch::default();
-        Shifting::default().apply(&inputs, &mut pos, &mut vel, &mut scratch);
+        Shifting::LIND2012_DEFAULT.apply(&inputs, &mut pos, &mut vel, &mut scratch);
         let moved = pos[centre] - before;
         assert!(
             moved.dot(&eps) < 0.0,
             "moved {moved:?} for displacement {eps:?}"
         );
         assert!(moved.norm() < eps.norm(), "overshoot: moved {moved:?}");
+    }
+
+    /// Repeated Lind shifting of a randomly perturbed lattice (no flow) must relax, not grow:
+    /// with A = 0.5 the shift grew to the cap within 20 passes (why the default is 0.1).
+    #[test]
+    fn repeated_lind_shifting_relaxes_a_perturbed_lattice() {
+        let n = 24;
+        let mut s = 12345u64;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as Real / (1u64 << 53) as Real - 0.5
+        };
+        let (mut pos, mut fluid) = (Vec::new(), Vec::new());
+        for ix in 0..n {
+            for iy in 0..n {
+                let p = Vector::<2>::new(ix as Real, iy as Real);
+                if ix < 3 || iy < 3 || ix >= n - 3 || iy >= n - 3 {
+                    pos.push(p);
+                } else {
+                    fluid.push(p + Vector::<2>::new(0.01 * rnd(), 0.01 * rnd()));
+                }
+            }
+        }
+        let f0 = pos.len();
+        pos.extend(fluid);
+        let kernel = Kernel::<2>::new(1.2);
+        let flags = vec![false; pos.len()];
+        let occupies = vec![true; pos.len()];
+        let mut vel = vec![Vector::<2>::zeros(); pos.len()];
+        let mut list = NeighborList::<2>::default();
+        let mut scratch = ShiftScratch::default();
+        let mut shifts = Vec::new();
+        for _ in 0..100 {
+            list.build(&kernel, &pos, kernel.support());
+            let inputs = ShiftInputs {
+                list: &list,
+                kernel: &kernel,
+                spacing: 1.0,
+                volume: 1.0,
+                fluid: f0..pos.len(),
+                free_surface: &flags,
+                occupies: &occupies,
+                correction: crate::operators::Correction::new(1e-2, 1.2),
+                dt: 1.0,
+            };
+            shifts.push(
+                Shifting::LIND2012_DEFAULT
+                    .apply(&inputs, &mut pos, &mut vel, &mut scratch)
+                    .max_shift,
+            );
+        }
+        // The first pass removes most of the perturbation; later passes must stay smaller.
+        let later = shifts[50..].iter().copied().fold(0.0, Real::max);
+        assert!(
+            later < shifts[0],
+            "first shift {:.2e}, largest after 50 passes {later:.2e}",
+            shifts[0]
+        );
     }
 }

@@ -5,7 +5,7 @@ use crate::free_surface::{self, FreeSurface};
 use crate::kernel::Kernel;
 use crate::math::{max_by, sum_by, Real, Vector};
 use crate::neighbors::NeighborList;
-use crate::operators::{self, Correction, DensityField, Gradient};
+use crate::operators::{self, Correction, DensityField, Divergence, Gradient};
 use crate::particles::{ParticleKind, Particles, ReorderScratch};
 use crate::pressure::assemble::{Assembly, AssemblyParams, WallCondition};
 use crate::pressure::solve::{BiCgStab, SolveError, SolveInfo, SolverParams};
@@ -46,6 +46,8 @@ pub struct Method {
     pub source: Source,
     /// Pressure-gradient discretisation of the corrector.
     pub gradient: Gradient,
+    /// Velocity-divergence discretisation of the source term.
+    pub divergence: Divergence,
     /// Near-singular guard `ε_M` of the corrected gradient [-] (1e-2).
     pub moment_guard: Real,
     /// Free-surface detection rule.
@@ -106,7 +108,7 @@ pub struct StepReport {
     pub n_gradient_fallbacks: usize,
     /// Largest particle shift of the step [m].
     pub max_shift: Real,
-    /// Fluid particles put back on a wall face by the kinematic wall condition.
+    /// Fluid particles moved back from a wall by the kinematic wall condition (eq. 5.4).
     pub n_wall_corrections: usize,
     /// Largest `|∇·u*|` over interior fluid particles [s⁻¹].
     pub max_divergence: Real,
@@ -376,6 +378,16 @@ impl<const D: usize> Simulation<D> {
             0..n,
             &mut div,
         );
+        if self.params.method.divergence == Divergence::Corrected {
+            let fluid = self.particles.fluid();
+            operators::corrected_divergence(
+                &self.neighbors,
+                &self.particles.velocity_star,
+                self.correction(),
+                fluid.clone(),
+                &mut div[fluid],
+            );
+        }
         let s = &mut self.scratch;
         s.source.resize(n, 0.0);
         self.params.method.source.evaluate(
