@@ -198,6 +198,33 @@ pub fn det_inverse<const D: usize>(m: &Matrix<D>) -> (Real, Option<Matrix<D>>) {
     (det, (det != 0.0).then_some(inv))
 }
 
+/// Test helpers shared by the unit tests of several modules.
+#[cfg(test)]
+pub(crate) mod testing {
+    /// Small deterministic generator (Knuth's MMIX LCG); top 53 bits give a uniform in [0, 1).
+    pub(crate) struct Lcg(pub(crate) u64);
+
+    impl Lcg {
+        pub(crate) fn next_u64(&mut self) -> u64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            self.0
+        }
+
+        /// Uniform in [0, 1).
+        pub(crate) fn uniform(&mut self) -> f64 {
+            (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+        }
+
+        /// Uniform integer in [0, n).
+        pub(crate) fn below(&mut self, n: usize) -> usize {
+            ((self.next_u64() >> 33) % n as u64) as usize
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

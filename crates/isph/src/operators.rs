@@ -307,10 +307,10 @@ mod tests {
     use super::*;
 
     fn lcg(state: &mut u64) -> Real {
-        *state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (*state >> 11) as Real / (1u64 << 53) as Real
+        let mut g = crate::math::testing::Lcg(*state);
+        let v = g.uniform();
+        *state = g.0;
+        v
     }
 
     /// Square/cubic lattice of `n^D` points, spacing 1, optionally jittered by ±`jitter`/2,

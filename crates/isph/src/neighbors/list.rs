@@ -175,11 +175,11 @@ mod tests {
     use super::*;
 
     /// Deterministic pseudo-random numbers in [0, 1) (64-bit LCG, Knuth's constants).
-    pub(crate) fn lcg(state: &mut u64) -> Real {
-        *state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (*state >> 11) as Real / (1u64 << 53) as Real
+    fn lcg(state: &mut u64) -> Real {
+        let mut g = crate::math::testing::Lcg(*state);
+        let v = g.uniform();
+        *state = g.0;
+        v
     }
 
     fn brute_force<const D: usize>(positions: &[Vector<D>], radius: Real) -> Vec<Vec<u32>> {

@@ -147,23 +147,7 @@ impl Csr {
 mod tests {
     use super::*;
 
-    /// Small deterministic generator (Knuth's MMIX LCG); top 53 bits give a uniform in [0, 1).
-    struct Lcg(u64);
-    impl Lcg {
-        fn next_u64(&mut self) -> u64 {
-            self.0 = self
-                .0
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1_442_695_040_888_963_407);
-            self.0
-        }
-        fn uniform(&mut self) -> f64 {
-            (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-        }
-        fn below(&mut self, n: usize) -> usize {
-            ((self.next_u64() >> 33) % n as u64) as usize
-        }
-    }
+    use crate::math::testing::Lcg;
 
     /// Random `n × n` sparse matrix with 0..=max_per_row entries per row (so some rows are empty),
     /// unsorted columns and occasional repeated columns.

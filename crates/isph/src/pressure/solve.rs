@@ -463,23 +463,7 @@ impl BiCgStab {
 mod tests {
     use super::*;
 
-    /// Small deterministic generator (Knuth's MMIX LCG); top 53 bits give a uniform in [0, 1).
-    struct Lcg(u64);
-    impl Lcg {
-        fn next_u64(&mut self) -> u64 {
-            self.0 = self
-                .0
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1_442_695_040_888_963_407);
-            self.0
-        }
-        fn uniform(&mut self) -> f64 {
-            (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-        }
-        fn below(&mut self, n: usize) -> usize {
-            ((self.next_u64() >> 33) % n as u64) as usize
-        }
-    }
+    use crate::math::testing::Lcg;
 
     const TIGHT: SolverParams = SolverParams {
         rel_tol: 1e-10,
