@@ -1,6 +1,7 @@
 //! Case files (TOML): the schema with its defaults and units, loading with errors that name the
 //! file, line and field, and the translation into the library's geometry and parameters.
 
+use isph::boundary::Collision;
 use isph::free_surface::FreeSurface;
 use isph::math::{Real, Vector};
 use isph::operators::{Divergence, Gradient};
@@ -192,6 +193,8 @@ pub struct MethodSpec {
     pub shifting: Shifting,
     /// Turbulence: `{ sps = { smagorinsky = 0.12 } }` (default; Shao & Lo 2003) or `"none"`.
     pub turbulence: Turbulence,
+    /// Collision model: `{ pairwise = { distance = 0.5, restitution = 0.2 } }` (default) or `"none"`.
+    pub collision: Collision,
     /// Re-order fluid particles by cell every this many steps (0 = never). Default 50.
     pub reorder_interval: usize,
 }
@@ -208,6 +211,7 @@ impl Default for MethodSpec {
             density: OperatorDensity::default(),
             shifting: Shifting::default(),
             turbulence: Turbulence::default(),
+            collision: Collision::default(),
             reorder_interval: 50,
         }
     }
@@ -518,6 +522,7 @@ impl Case {
                 density: self.method.density,
                 shifting: self.method.shifting,
                 turbulence: self.method.turbulence,
+                collision: self.method.collision,
             },
             solver: SolverParams {
                 rel_tol: self.solver.rel_tol,

@@ -212,7 +212,7 @@ fn bad_case_files_are_rejected_with_file_line_and_field() {
         unknown.starts_with("bad.toml:17:") && unknown.contains("smothing"),
         "{unknown}"
     );
-    let wrong_type = bad(|t| t.replace("end_time = 0.16", "end_time = \"long\""));
+    let wrong_type = bad(|t| t.replace("end_time = 0.25", "end_time = \"long\""));
     assert!(
         wrong_type.starts_with("bad.toml:6:") && wrong_type.contains("expected f64"),
         "{wrong_type}"
@@ -222,7 +222,7 @@ fn bad_case_files_are_rejected_with_file_line_and_field() {
         zero.starts_with("bad.toml:15:") && zero.contains("particles.spacing"),
         "{zero}"
     );
-    let negative = bad(|t| t.replace("end_time = 0.16", "end_time = -1.0"));
+    let negative = bad(|t| t.replace("end_time = 0.25", "end_time = -1.0"));
     assert!(
         negative.contains("bad.toml:6: field `end_time`"),
         "{negative}"

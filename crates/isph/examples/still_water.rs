@@ -48,6 +48,7 @@ fn main() {
             density: OperatorDensity::Rest,
             shifting: Shifting::None,
             turbulence: Turbulence::default(),
+            collision: isph::boundary::Collision::default(),
         },
         solver: SolverParams {
             rel_tol: 1e-7,

@@ -1,6 +1,6 @@
 //! The simulation state and one projection step (method.md §5; docs/theory.md §7).
 
-use crate::boundary::{self, BoundaryMotion};
+use crate::boundary::{self, BoundaryMotion, Collision};
 use crate::free_surface::{self, FreeSurface};
 use crate::kernel::Kernel;
 use crate::math::{max_by, sum_by, Real, Vector};
@@ -60,6 +60,8 @@ pub struct Method {
     pub shifting: Shifting,
     /// Turbulence closure (eddy viscosity).
     pub turbulence: Turbulence,
+    /// Collision model for close fluid pairs.
+    pub collision: Collision,
 }
 
 /// Physical and numerical parameters of a simulation.
@@ -106,6 +108,8 @@ pub struct StepReport {
     pub n_free_surface: usize,
     /// Fluid particles whose corrected gradient fell back to the standard form.
     pub n_gradient_fallbacks: usize,
+    /// Fluid particles separated by the collision model (eq. 5.5).
+    pub n_collisions: usize,
     /// Largest particle shift of the step [m].
     pub max_shift: Real,
     /// Fluid particles moved back from a wall by the kinematic wall condition (eq. 5.4).
@@ -157,6 +161,7 @@ struct Scratch<const D: usize> {
     shift: ShiftScratch<D>,
     occupies: Vec<bool>,
     eddy: Vec<Real>,
+    snapshot: (Vec<Vector<D>>, Vec<Vector<D>>),
 }
 
 /// Ratio of the neighbour-search skin to `h`: it covers the motion from `r^n` to `r*` and
@@ -231,6 +236,13 @@ impl<const D: usize> Simulation<D> {
         let ppe = self.solve_pressure()?; // S6 (S7: dummy rows are part of the solve)
         let n_gradient_fallbacks = self.correct_and_advance(dt); // S7, S8
         let shift = self.shift(dt); // S9
+        let n_collisions = boundary::separate_close_pairs(
+            &self.params.method.collision,
+            &mut self.particles,
+            &self.neighbors,
+            self.params.spacing,
+            &mut self.scratch.snapshot,
+        );
         let n_wall_corrections = boundary::enforce_non_penetration(
             &mut self.particles,
             &self.neighbors,
@@ -249,6 +261,7 @@ impl<const D: usize> Simulation<D> {
             n_free_surface: self.particles.n_free_surface(),
             n_gradient_fallbacks,
             n_wall_corrections,
+            n_collisions,
             max_shift: shift.max_shift,
             max_divergence,
             max_density_error,
