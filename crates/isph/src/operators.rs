@@ -441,6 +441,30 @@ mod tests {
         assert!(errors[3] < 0.015, "errors {errors:?}");
     }
 
+    #[test]
+    fn ppe_laplacian_matches_the_documented_lattice_values_in_2d_and_3d() {
+        // method.md §4.4: ∇²(x²) on a lattice with h = 1.2 Δx is 1.96 (2D) and 1.95 (3D), exact 2
+        // (values given to two decimals, with the η² = 0.01 h² regularisation included).
+        fn lap_x2<const D: usize>() -> Real {
+            let pos = lattice::<D>(9, 0.0, 100.0, 1);
+            let kernel = Kernel::<D>::new(1.2);
+            let mut list = NeighborList::<D>::default();
+            list.build(&kernel, &pos, kernel.support());
+            let i = nearest(&pos, Vector::<D>::zeros());
+            let eta2 = (0.1 * 1.2 as Real).powi(2);
+            let (js, geo) = list.row(i);
+            js.iter()
+                .zip(geo)
+                .map(|(&j, g)| {
+                    laplacian_coefficient(g, 1.0, 1.0, 1.0, eta2) * pos[j as usize][0].powi(2)
+                })
+                .sum()
+        }
+        let (l2, l3) = (lap_x2::<2>(), lap_x2::<3>());
+        assert!((l2 - 1.96).abs() < 0.01, "2D: {l2}");
+        assert!((l3 - 1.95).abs() < 0.01, "3D: {l3}");
+    }
+
     /// x-component of ν∇²u for u = (y², 0) (exact 2ν) at h = ratio·Δx.
     fn viscous_of_shear(ratio: Real) -> Real {
         let pos = lattice::<2>(17, 0.0, 100.0, 1);
