@@ -303,12 +303,12 @@ pub struct MartinMoyce {
 #[derive(Debug, thiserror::Error)]
 pub enum CaseError {
     /// The file could not be read.
-    #[error("{file}: cannot read the case file: {source}")]
+    #[error("{file}: cannot read the case file: {cause}")]
     Io {
         /// Path of the file.
         file: PathBuf,
-        /// Cause.
-        source: std::io::Error,
+        /// Cause (shown in the message, so not chained a second time).
+        cause: std::io::Error,
     },
     /// TOML syntax, unknown key, wrong type or missing key.
     #[error("{file}:{line}:{column}: {message}")]
@@ -352,9 +352,9 @@ pub const DEFAULT_CASE: &str = include_str!("../../../cases/dam_break_2d.toml");
 
 /// Reads and checks a case file.
 pub fn load(path: &Path) -> Result<LoadedCase, CaseError> {
-    let text = std::fs::read_to_string(path).map_err(|source| CaseError::Io {
+    let text = std::fs::read_to_string(path).map_err(|cause| CaseError::Io {
         file: path.to_path_buf(),
-        source,
+        cause,
     })?;
     let name = path
         .file_stem()
