@@ -372,10 +372,11 @@ impl<const D: usize> Simulation<D> {
     }
 
     fn operator_density(&self) -> DensityField<'_> {
-        match self.params.method.density {
-            OperatorDensity::Rest => DensityField::Rest(self.params.rest_density),
-            OperatorDensity::Predicted => DensityField::Predicted(&self.particles.density),
-        }
+        density_field(
+            self.params.method.density,
+            self.params.rest_density,
+            &self.particles.density,
+        )
     }
 
     /// S4: `∇·u*` at `r*` (eq. 3.2) and the mixed source `b` (eq. 6.1).
@@ -478,10 +479,8 @@ impl<const D: usize> Simulation<D> {
         let mass = self.particles.mass;
         let s = &mut self.scratch;
         s.gradient.resize(fluid.len(), Vector::<D>::zeros());
-        let density = match self.params.method.density {
-            OperatorDensity::Rest => DensityField::Rest(self.params.rest_density),
-            OperatorDensity::Predicted => DensityField::Predicted(&self.particles.density),
-        };
+        let (choice, rho0) = (self.params.method.density, self.params.rest_density);
+        let density = density_field(choice, rho0, &self.particles.density);
         let fallbacks = operators::gradient(
             self.params.method.gradient,
             correction,
@@ -495,18 +494,15 @@ impl<const D: usize> Simulation<D> {
         let p = &mut self.particles;
         let f0 = fluid.start;
         let grad = &s.gradient;
-        let (u_star, rho_star) = (&p.velocity_star, &p.density);
-        let density_of = |i: usize| match self.params.method.density {
-            OperatorDensity::Rest => self.params.rest_density,
-            OperatorDensity::Predicted => rho_star[i],
-        };
+        let u_star = &p.velocity_star;
+        let density = density_field(choice, rho0, &p.density);
         p.velocity[fluid.clone()]
             .par_iter_mut()
             .zip(p.position[fluid].par_iter_mut())
             .enumerate()
             .for_each(|(k, (u, r))| {
                 let i = f0 + k;
-                let u_new = u_star[i] - grad[k] * (dt / density_of(i));
+                let u_new = u_star[i] - grad[k] * (dt / density.at(i));
                 *r += (*u + u_new) * (0.5 * dt);
                 *u = u_new;
             });
@@ -604,5 +600,17 @@ impl<const D: usize> Simulation<D> {
         let ke = 0.5 * p.mass * sum_by(n, |k| p.velocity[f0 + k].norm_squared());
         let pe = -p.mass * sum_by(n, |k| g.dot(&p.position[f0 + k]));
         (ke, pe)
+    }
+}
+
+/// The operator density of a method choice: `ρ0` or the summation density `ρ*` [kg m⁻³].
+fn density_field(
+    choice: OperatorDensity,
+    rest_density: Real,
+    predicted: &[Real],
+) -> DensityField<'_> {
+    match choice {
+        OperatorDensity::Rest => DensityField::Rest(rest_density),
+        OperatorDensity::Predicted => DensityField::Predicted(predicted),
     }
 }
