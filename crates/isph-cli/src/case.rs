@@ -12,6 +12,7 @@ use isph::probes::Probe;
 use isph::setup::{Aabb, FluidBlock, Geometry};
 use isph::shifting::Shifting;
 use isph::simulation::{FailurePolicy, Method, OperatorDensity, Params};
+use isph::stabilization::Stabilization;
 use isph::time_step::TimeStepParams;
 use isph::turbulence::Turbulence;
 use serde::{Deserialize, Serialize};
@@ -173,10 +174,16 @@ impl Default for SolverSpec {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MethodSpec {
-    /// PPE source: `{ mixed = { alpha = 0.05 } }` (default), `"divergence_free"`, `"density_invariant"`.
-    pub source: Source,
-    /// Pressure gradient: `"corrected_ma2008"` (default) or `"standard_sph"`.
-    pub gradient: Gradient,
+    /// Stabilization preset: `"hybrid"` (default) or `"none"` (plain Shao & Lo 2003). It sets
+    /// `source`, `gradient`, `shifting` and `collision` where the case leaves them out.
+    pub stabilization: Stabilization,
+    /// PPE source: `"divergence_free"`, `"density_invariant"` or `{ mixed = { alpha = 0.05 } }`
+    /// (hybrid preset).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub source: Option<Source>,
+    /// Pressure gradient: `"corrected_ma2008"` (hybrid preset) or `"standard_sph"`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gradient: Option<Gradient>,
     /// Velocity divergence in the source: `"monaghan1994"` (default) or `"corrected"`.
     pub divergence: Divergence,
     /// Guard ε_M of the corrected gradient [-], in (0, 1). Default 0.01.
@@ -188,13 +195,18 @@ pub struct MethodSpec {
     pub wall_condition: WallCondition,
     /// Density in the Laplacian and the corrector: `"rest"` (default) or `"predicted"`.
     pub density: OperatorDensity,
-    /// Particle shifting: `"none"` (default), `{ lind2012 = { a = 0.1, r = 0.2, n = 4,
-    /// div_r_threshold = 1.5, max_shift = 0.2 } }` or `{ skillen2013 = { a = 2.0, … } }`.
-    pub shifting: Shifting,
+    /// Particle shifting: `"none"`, `{ lind2012 = { diffusion = { velocity = { a = 2.0 } },
+    /// r = 0.2, n = 4, div_r_threshold = 1.5, max_shift = 0.2 } }` (hybrid preset) or
+    /// `{ khayyer2017_ops = { diffusion = …, r = 0.2, n = 4, splash_lambda = 0.2,
+    /// max_shift = 0.2 } }`; `diffusion` is `{ velocity = { a } }` or `{ constant = { a } }`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shifting: Option<Shifting>,
     /// Turbulence: `{ sps = { smagorinsky = 0.12 } }` (default; Shao & Lo 2003) or `"none"`.
     pub turbulence: Turbulence,
-    /// Collision model: `{ pairwise = { distance = 0.5, restitution = 0.2 } }` (default) or `"none"`.
-    pub collision: Collision,
+    /// Collision model: `{ pairwise = { distance = 0.5, restitution = 0.2 } }` (hybrid preset)
+    /// or `"none"`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub collision: Option<Collision>,
     /// Re-order fluid particles by cell every this many steps (0 = never). Default 50.
     pub reorder_interval: usize,
 }
@@ -202,18 +214,44 @@ pub struct MethodSpec {
 impl Default for MethodSpec {
     fn default() -> Self {
         Self {
-            source: Source::default(),
-            gradient: Gradient::default(),
+            stabilization: Stabilization::default(),
+            source: None,
+            gradient: None,
             divergence: Divergence::default(),
             moment_guard: 0.01,
             free_surface: FreeSurface::default(),
             wall_condition: WallCondition::default(),
             density: OperatorDensity::default(),
-            shifting: Shifting::default(),
+            shifting: None,
             turbulence: Turbulence::default(),
-            collision: Collision::default(),
+            collision: None,
             reorder_interval: 50,
         }
+    }
+}
+
+impl MethodSpec {
+    /// PPE source: the case's, else the preset's.
+    pub fn source(&self) -> Source {
+        self.source.unwrap_or_else(|| self.stabilization.source())
+    }
+
+    /// Pressure gradient: the case's, else the preset's.
+    pub fn gradient(&self) -> Gradient {
+        self.gradient
+            .unwrap_or_else(|| self.stabilization.gradient())
+    }
+
+    /// Shifting: the case's, else the preset's.
+    pub fn shifting(&self) -> Shifting {
+        self.shifting
+            .unwrap_or_else(|| self.stabilization.shifting())
+    }
+
+    /// Collision model: the case's, else the preset's.
+    pub fn collision(&self) -> Collision {
+        self.collision
+            .unwrap_or_else(|| self.stabilization.collision())
     }
 }
 
@@ -254,8 +292,25 @@ pub struct ProbeSpecs {
 pub struct PressureProbe {
     /// Column name in `probes.csv`.
     pub name: String,
-    /// Point [m]; inside the tank (faces included).
+    /// Point [m]; inside the tank (faces included). A point on a tank face is a wall sensor,
+    /// read from the wall particles (docs/theory.md eq. 9.1b); elsewhere the pressure is
+    /// interpolated from the fluid particles (eq. 9.1).
     pub position: Vec<Real>,
+    /// Size of a wall sensor (diameter or side) [m], ≥ 0; the reading is the mean over it.
+    /// Only for a point on a tank face. Default 0 (a point).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sensor_size: Option<Real>,
+}
+
+impl PressureProbe {
+    /// Whether the probe lies on a face of the tank `[min, max]` (then it is a wall sensor).
+    pub fn on_wall(&self, min: &[Real], max: &[Real]) -> bool {
+        let tol = 1e-9 * (1.0 + max.iter().chain(min).map(|v| v.abs()).fold(0.0, Real::max));
+        self.position
+            .iter()
+            .zip(min.iter().zip(max))
+            .any(|(x, (lo, hi))| (x - lo).abs() <= tol || (x - hi).abs() <= tol)
+    }
 }
 
 /// A free-surface elevation gauge.
@@ -513,16 +568,16 @@ impl Case {
             spacing: dx,
             smoothing_length: h,
             method: Method {
-                source: self.method.source,
-                gradient: self.method.gradient,
+                source: self.method.source(),
+                gradient: self.method.gradient(),
                 divergence: self.method.divergence,
                 moment_guard: self.method.moment_guard,
                 free_surface: self.method.free_surface,
                 wall: self.method.wall_condition,
                 density: self.method.density,
-                shifting: self.method.shifting,
+                shifting: self.method.shifting(),
                 turbulence: self.method.turbulence,
-                collision: self.method.collision,
+                collision: self.method.collision(),
             },
             solver: SolverParams {
                 rel_tol: self.solver.rel_tol,
@@ -540,16 +595,21 @@ impl Case {
                     .unwrap_or_else(|| (gravity.norm() * self.depth_scale()).sqrt()),
             },
             reorder_interval: self.method.reorder_interval,
+            spill_height: tank.max[D - 1],
             domain,
         };
         let mut probes = Vec::new();
         for p in &self.probes.pressure {
-            probes.push((
-                p.name.clone(),
-                Probe::Pressure {
-                    position: vector::<D>(&p.position),
-                },
-            ));
+            let position = vector::<D>(&p.position);
+            let probe = if p.on_wall(&self.tank.min, &self.tank.max) {
+                Probe::WallPressure {
+                    position,
+                    size: p.sensor_size.unwrap_or(0.0),
+                }
+            } else {
+                Probe::Pressure { position }
+            };
+            probes.push((p.name.clone(), probe));
         }
         for p in &self.probes.elevation {
             let mut station = Vector::<D>::zeros();
@@ -584,6 +644,10 @@ impl Case {
     /// The case with every default written out, as TOML (`case.resolved.toml`).
     pub fn resolved_toml(&self) -> String {
         let mut full = self.clone();
+        full.method.source = Some(self.method.source());
+        full.method.gradient = Some(self.method.gradient());
+        full.method.shifting = Some(self.method.shifting());
+        full.method.collision = Some(self.method.collision());
         full.output_interval = Some(self.output_interval());
         full.time.velocity_scale = Some(
             self.time

@@ -4,6 +4,7 @@ use crate::case::{field_line, CaseError, LoadedCase};
 use isph::free_surface::FreeSurface;
 use isph::math::Real;
 use isph::pressure::source::Source;
+use isph::shifting::{Diffusion, Shifting};
 use std::fmt::Write;
 
 /// Fewest particles allowed across a fluid region or the tank along any axis.
@@ -146,10 +147,11 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
         return Err(fail("solver.max_iters", "must be at least 1".into()));
     }
     let m = &c.method;
-    if let Source::Mixed { alpha } = m.source {
+    if let Source::Mixed { alpha } = m.source() {
         in_range("method.source.mixed.alpha", alpha, 0.0, 1.0)?;
     }
     in_range("method.moment_guard", m.moment_guard, 1e-8, 0.999)?;
+    check_shifting(m.shifting(), &in_range, &fail)?;
     match m.free_surface {
         FreeSurface::Mixed {
             beta1,
@@ -183,6 +185,20 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
                     p.position, c.tank.min, c.tank.max
                 ),
             ));
+        }
+        if let Some(a) = p.sensor_size {
+            if !p.on_wall(&c.tank.min, &c.tank.max) {
+                return Err(fail(
+                    &format!("{field}.sensor_size"),
+                    "is only allowed for a wall sensor, a probe whose position lies on a tank \
+                     face"
+                        .into(),
+                ));
+            }
+            let extent = (0..d)
+                .map(|k| c.tank.max[k] - c.tank.min[k])
+                .fold(0.0, Real::max);
+            in_range(&format!("{field}.sensor_size"), a, 0.0, extent)?;
         }
         names.push((&p.name, format!("{field}.name")));
     }
@@ -287,8 +303,14 @@ pub fn summary(loaded: &LoadedCase) -> String {
     );
     let _ = writeln!(
         s,
-        "method      source {:?}, gradient {:?}, wall {:?}, free surface {:?}",
-        c.method.source, c.method.gradient, c.method.wall_condition, c.method.free_surface
+        "method      stabilization {:?}: source {:?}, gradient {:?}, shifting {:?}, collision {:?}, wall {:?}, free surface {:?}",
+        c.method.stabilization,
+        c.method.source(),
+        c.method.gradient(),
+        c.method.shifting(),
+        c.method.collision(),
+        c.method.wall_condition,
+        c.method.free_surface
     );
     let _ = writeln!(
         s,
@@ -315,4 +337,70 @@ fn estimated_bytes(n: usize, support_particles: Real) -> Real {
     let pairs = support_particles * (2.5f64 / 2.0).powi(2);
     let per_pair = 36.0 + 12.0;
     n as Real * (per_particle + pairs * per_pair + 10.0 * 8.0)
+}
+
+/// Ranges of the shifting coefficients (docs/theory.md §7.4).
+fn check_shifting(
+    shifting: Shifting,
+    in_range: &dyn Fn(&str, Real, Real, Real) -> Result<(), CaseError>,
+    fail: &dyn Fn(&str, String) -> CaseError,
+) -> Result<(), CaseError> {
+    let (name, diffusion, r, n, max_shift) = match shifting {
+        Shifting::None => return Ok(()),
+        Shifting::Lind2012 {
+            diffusion,
+            r,
+            n,
+            div_r_threshold,
+            max_shift,
+            ..
+        } => {
+            in_range(
+                "method.shifting.lind2012.div_r_threshold",
+                div_r_threshold,
+                0.0,
+                3.0,
+            )?;
+            ("lind2012", diffusion, r, n, max_shift)
+        }
+        Shifting::Khayyer2017Ops {
+            diffusion,
+            r,
+            n,
+            splash_lambda,
+            max_shift,
+            ..
+        } => {
+            in_range(
+                "method.shifting.khayyer2017_ops.splash_lambda",
+                splash_lambda,
+                0.0,
+                1.0,
+            )?;
+            ("khayyer2017_ops", diffusion, r, n, max_shift)
+        }
+    };
+    let (kind, a, a_max) = match diffusion {
+        Diffusion::Constant { a } => ("constant", a, 1.0),
+        Diffusion::Velocity { a } => ("velocity", a, 10.0),
+    };
+    in_range(
+        &format!("method.shifting.{name}.diffusion.{kind}.a"),
+        a,
+        0.0,
+        a_max,
+    )?;
+    in_range(&format!("method.shifting.{name}.r"), r, 0.0, 1.0)?;
+    if !(1..=8).contains(&n) {
+        return Err(fail(
+            &format!("method.shifting.{name}.n"),
+            format!("must be in [1, 8], got {n}"),
+        ));
+    }
+    in_range(
+        &format!("method.shifting.{name}.max_shift"),
+        max_shift,
+        0.0,
+        0.5,
+    )
 }

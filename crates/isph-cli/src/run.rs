@@ -91,7 +91,7 @@ impl Outputs {
         let mut diagnostics = create(&dir.join("diagnostics.csv"))?;
         writeln!(
             diagnostics,
-            "time,dt,dt_limit,ppe_iterations,ppe_residual,ppe_converged,kinetic_energy,potential_energy,max_speed,min_pressure,max_pressure,n_particles,n_free_surface,n_gradient_fallbacks,n_wall_corrections,n_collisions,max_shift,max_divergence,max_density_error"
+            "time,dt,dt_limit,ppe_iterations,ppe_residual,ppe_converged,kinetic_energy,potential_energy,max_speed,min_pressure,max_pressure,n_particles,n_free_surface,n_gradient_fallbacks,n_wall_corrections,n_collisions,max_shift,max_divergence,max_density_error,n_removed"
         )?;
         Ok(Self {
             dir: dir.to_path_buf(),
@@ -203,7 +203,7 @@ impl Outputs {
             });
         writeln!(
             self.diagnostics,
-            "{},{:e},{:?},{},{:e},{},{:e},{:e},{:e},{:e},{:e},{},{},{},{},{},{:e},{:e},{:e}",
+            "{},{:e},{:?},{},{:e},{},{:e},{:e},{:e},{:e},{:e},{},{},{},{},{},{:e},{:e},{:e},{}",
             sim.time,
             r.dt,
             r.dt_limit,
@@ -222,7 +222,8 @@ impl Outputs {
             r.n_collisions,
             r.max_shift,
             r.max_divergence,
-            r.max_density_error
+            r.max_density_error,
+            r.n_removed
         )?;
         Ok(())
     }

@@ -188,7 +188,8 @@ fn a_run_writes_every_output() {
     let resolved = std::fs::read_to_string(dir.join("case.resolved.toml")).unwrap();
     let again = case::parse(&resolved, Path::new("case.resolved.toml"), "again").unwrap();
     assert_eq!(again.case.particles, loaded.case.particles);
-    assert_eq!(again.case.method, loaded.case.method);
+    assert_eq!(again.case.method.shifting(), loaded.case.method.shifting());
+    assert_eq!(again.case.resolved_toml(), loaded.case.resolved_toml());
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -1,17 +1,12 @@
 //! Still water in a tank through the library API: builds the particles, steps to 1 s and prints
 //! the bed pressure against ρ0 g H. Run with `cargo run --release --example still_water`.
 
-use isph::free_surface::FreeSurface;
 use isph::math::Vector;
-use isph::operators::{Divergence, Gradient};
-use isph::pressure::assemble::WallCondition;
 use isph::pressure::solve::SolverParams;
-use isph::pressure::source::Source;
 use isph::setup::{build, Aabb, FluidBlock, Geometry};
-use isph::shifting::Shifting;
-use isph::simulation::{FailurePolicy, Method, OperatorDensity, Params, Simulation};
+use isph::simulation::{FailurePolicy, Method, Params, Simulation};
+use isph::stabilization::Stabilization;
 use isph::time_step::TimeStepParams;
-use isph::turbulence::Turbulence;
 
 fn main() {
     let (dx, depth, width, rho0, g) = (0.02, 0.6, 1.0, 1000.0, 9.81);
@@ -38,18 +33,7 @@ fn main() {
         gravity: Vector::<2>::new(0.0, -g),
         spacing: dx,
         smoothing_length: h,
-        method: Method {
-            source: Source::Mixed { alpha: 0.05 },
-            gradient: Gradient::CorrectedMa2008,
-            divergence: Divergence::Monaghan1994,
-            moment_guard: 1e-2,
-            free_surface: FreeSurface::default(),
-            wall: WallCondition::NeumannGradient,
-            density: OperatorDensity::Rest,
-            shifting: Shifting::None,
-            turbulence: Turbulence::default(),
-            collision: isph::boundary::Collision::default(),
-        },
+        method: Method::preset(Stabilization::Hybrid),
         solver: SolverParams {
             rel_tol: 1e-7,
             abs_tol: 1e-9,
@@ -64,6 +48,7 @@ fn main() {
             velocity_scale: (g * depth).sqrt(),
         },
         reorder_interval: 50,
+        spill_height: 1.0,
         domain: Aabb {
             min: Vector::<2>::new(-0.1, -0.1),
             max: Vector::<2>::new(width + 0.1, 2.0),

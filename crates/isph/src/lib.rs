@@ -34,5 +34,6 @@ pub mod probes;
 pub mod setup;
 pub mod shifting;
 pub mod simulation;
+pub mod stabilization;
 pub mod time_step;
 pub mod turbulence;

@@ -199,6 +199,33 @@ pub fn det_inverse<const D: usize>(m: &Matrix<D>) -> (Real, Option<Matrix<D>>) {
 }
 
 /// Test helpers shared by the unit tests of several modules.
+/// Smallest eigenvalue of a symmetric `D × D` matrix, `D ≤ 3`, in closed form (the 3 × 3 case
+/// by the trigonometric method of Smith 1961, Commun. ACM 4:168). Written here because
+/// nalgebra's eigen-decomposition needs dimension bounds that a `const D` generic cannot state.
+pub fn min_symmetric_eigenvalue<const D: usize>(m: &Matrix<D>) -> Real {
+    match D {
+        1 => m[(0, 0)],
+        2 => {
+            let (a, b, d) = (m[(0, 0)], m[(0, 1)], m[(1, 1)]);
+            0.5 * (a + d) - (0.25 * (a - d) * (a - d) + b * b).sqrt()
+        }
+        3 => {
+            let q = m.trace() / 3.0;
+            let off = m[(0, 1)].powi(2) + m[(0, 2)].powi(2) + m[(1, 2)].powi(2);
+            let diag = (0..3).map(|k| (m[(k, k)] - q).powi(2)).sum::<Real>();
+            let p = ((diag + 2.0 * off) / 6.0).sqrt();
+            if p <= Real::EPSILON * q.abs().max(1.0) {
+                return q;
+            }
+            let b = (m - Matrix::<D>::identity() * q) / p;
+            let half_det: Real = (0.5 * det_inverse(&b).0).clamp(-1.0, 1.0);
+            let phi = half_det.acos() / 3.0;
+            q + 2.0 * p * (phi + 2.0 * std::f64::consts::PI / 3.0).cos()
+        }
+        _ => panic!("min_symmetric_eigenvalue supports D ≤ 3, got {D}"),
+    }
+}
+
 #[cfg(test)]
 pub(crate) mod testing {
     /// Small deterministic generator (Knuth's MMIX LCG); top 53 bits give a uniform in [0, 1).
@@ -228,6 +255,20 @@ pub(crate) mod testing {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn min_symmetric_eigenvalue_matches_known_spectra() {
+        let m2 = Matrix::<2>::new(2.0, 1.0, 1.0, 2.0);
+        assert!((min_symmetric_eigenvalue(&m2) - 1.0).abs() < 1e-12);
+        // Eigenvalues 1, 2, 4 rotated by an orthogonal matrix.
+        let q = nalgebra::Rotation3::from_euler_angles(0.3, -0.7, 1.1).into_inner();
+        let m3 = q * Matrix::<3>::from_diagonal(&Vector::<3>::new(4.0, 1.0, 2.0)) * q.transpose();
+        assert!((min_symmetric_eigenvalue(&m3) - 1.0).abs() < 1e-10);
+        assert_eq!(
+            min_symmetric_eigenvalue(&(Matrix::<3>::identity() * 0.5)),
+            0.5
+        );
+    }
 
     #[test]
     fn small_inverses_are_inverses() {

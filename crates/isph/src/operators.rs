@@ -227,6 +227,27 @@ pub fn velocity_gradient<const D: usize, I: Fn(usize) -> bool>(
 }
 
 /// The vector `B_ij = W_ij e_ij / (|e_ij|² + η²)` of the Ma (2008) gradient,
+/// Corrected gradient of a scalar at particle `i` over the neighbours `include` admits (Ma 2008;
+/// eq. 3.5): `(∇φ)_i = M_i⁻¹ Σ_j w_ij (φ_j − φ_i)` with the regularised weights of
+/// [`ma_weight`]. `None` where the guard rejects `M_i` (see [`moment_inverse`]).
+pub fn scalar_gradient<const D: usize, I: Fn(usize) -> bool>(
+    js: &[u32],
+    geo: &[PairGeometry<D>],
+    phi: &[Real],
+    i: usize,
+    include: I,
+    c: Correction,
+) -> Option<Vector<D>> {
+    let minv = moment_inverse(js, geo, &include, c)?;
+    let mut s = Vector::<D>::zeros();
+    for (&j, g) in js.iter().zip(geo) {
+        if include(j as usize) {
+            s += ma_weight(g, c.eta2) * (phi[j as usize] - phi[i]);
+        }
+    }
+    Some(minv * s)
+}
+
 /// `e_ij = r_j − r_i = −r_ij` [m⁻ᴰ⁻¹].
 #[inline]
 pub fn ma_weight<const D: usize>(g: &PairGeometry<D>, eta2: Real) -> Vector<D> {
@@ -281,12 +302,9 @@ pub fn gradient<const D: usize>(
                 *grad = s * (mass * rho_i);
                 return 0;
             }
-            match moment_inverse(js, geo, |_| true, c) {
-                Some(minv) => {
-                    for (&j, g) in js.iter().zip(geo) {
-                        s += ma_weight(g, c.eta2) * (phi[j as usize] - phi[i]);
-                    }
-                    *grad = minv * s;
+            match scalar_gradient(js, geo, phi, i, |_| true, c) {
+                Some(g) => {
+                    *grad = g;
                     0
                 }
                 None => {

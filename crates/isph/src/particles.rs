@@ -188,6 +188,46 @@ impl<const D: usize> Particles<D> {
     }
 }
 
+impl<const D: usize> Particles<D> {
+    /// Removes the fluid particles whose position satisfies `remove`, keeping the order of the rest
+    /// (ids stay with their particles). Returns how many were removed. Allocation-free; a rare
+    /// event (particles spilling out of the domain), so it runs serially.
+    pub fn remove_fluid<F: Fn(&Vector<D>) -> bool>(&mut self, remove: F) -> usize {
+        let f = self.fluid();
+        let mut kept = f.start;
+        for i in f.clone() {
+            if remove(&self.position[i]) {
+                continue;
+            }
+            self.id[kept] = self.id[i];
+            self.position[kept] = self.position[i];
+            self.velocity[kept] = self.velocity[i];
+            self.position_star[kept] = self.position_star[i];
+            self.velocity_star[kept] = self.velocity_star[i];
+            self.acceleration[kept] = self.acceleration[i];
+            self.normal[kept] = self.normal[i];
+            self.wall_partner[kept] = self.wall_partner[i];
+            self.pressure[kept] = self.pressure[i];
+            self.density[kept] = self.density[i];
+            self.free_surface[kept] = self.free_surface[i];
+            kept += 1;
+        }
+        let removed = f.end - kept;
+        self.id.truncate(kept);
+        self.position.truncate(kept);
+        self.velocity.truncate(kept);
+        self.position_star.truncate(kept);
+        self.velocity_star.truncate(kept);
+        self.acceleration.truncate(kept);
+        self.normal.truncate(kept);
+        self.wall_partner.truncate(kept);
+        self.pressure.truncate(kept);
+        self.density.truncate(kept);
+        self.free_surface.truncate(kept);
+        removed
+    }
+}
+
 /// Reusable buffers for [`Particles::reorder_fluid`].
 #[derive(Clone, Debug, Default)]
 pub struct ReorderScratch<const D: usize> {

@@ -8,12 +8,25 @@ use crate::simulation::Simulation;
 /// What a probe measures.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Probe<const D: usize> {
-    /// Pressure [Pa] at a point by Shepard-normalised kernel interpolation over the fluid and
-    /// wall particles within `2h`: `P(x) = Σ_j P_j V_j W(x − r_j) / Σ_j V_j W(x − r_j)`;
-    /// `NaN` when no particle is within reach (a dry point).
+    /// Pressure [Pa] at a point in the fluid by Shepard-normalised kernel interpolation over the
+    /// fluid particles within `2h`: `P(x) = Σ_j P_j V_j W(x − r_j) / Σ_j V_j W(x − r_j)`
+    /// (eq. 9.1); `NaN` when no fluid particle is within reach (a dry point).
     Pressure {
         /// Point [m].
         position: Vector<D>,
+    },
+    /// Pressure [Pa] on a wall sensor: the mean over the sensor face of the piecewise-linear
+    /// interpolant of the wall particles' pressures along the wall (eq. 9.1b),
+    /// `P = Σ_j w_j P_j / Σ_j w_j`, `w_j = Π_k (1/a) ∫_{−a/2}^{a/2} φ((s_k − s_jk)/Δx) ds_k`, with
+    /// `φ` the unit hat function, `s_k` the tangential coordinates (axes other than the wall
+    /// normal) relative to the sensor centre and `a` the sensor size. `a = 0` reads the
+    /// interpolant at the centre. Only the wall layer of the face nearest to the sensor counts.
+    /// `NaN` when no wall particle is within `2h`.
+    WallPressure {
+        /// Centre of the sensor, on the wall face [m].
+        position: Vector<D>,
+        /// Sensor size a (diameter, or side) [m]; 0 for a point.
+        size: Real,
     },
     /// Free-surface elevation [m] (the vertical coordinate of the surface) at a horizontal
     /// station: the height where the concentration `C(p) = Σ_j V_j W(p − r_j)` of fluid and
@@ -43,6 +56,7 @@ impl<const D: usize> Probe<D> {
     pub fn sample(&self, sim: &Simulation<D>) -> Real {
         match *self {
             Probe::Pressure { position } => pressure_at(sim, &position),
+            Probe::WallPressure { position, size } => wall_pressure_at(sim, &position, size),
             Probe::Elevation { station, bottom } => elevation_at(sim, &station, bottom),
             Probe::Front {
                 max_height,
@@ -72,7 +86,7 @@ fn pressure_at<const D: usize>(sim: &Simulation<D>, x: &Vector<D>) -> Real {
     let p = &sim.particles;
     let (mut num, mut den) = (0.0, 0.0);
     for_each_near(sim, x, |j, w| {
-        if p.kind(j) != ParticleKind::Dummy {
+        if p.kind(j) == ParticleKind::Fluid {
             num += p.pressure[j] * w;
             den += w;
         }
@@ -81,6 +95,62 @@ fn pressure_at<const D: usize>(sim: &Simulation<D>, x: &Vector<D>) -> Real {
         num / den
     } else {
         Real::NAN
+    }
+}
+
+fn wall_pressure_at<const D: usize>(sim: &Simulation<D>, x: &Vector<D>, size: Real) -> Real {
+    let p = &sim.particles;
+    let dx = sim.params.spacing;
+    let mut nearest: Option<(Real, usize)> = None;
+    for_each_near(sim, x, |j, _| {
+        let d = (x - p.position[j]).norm();
+        if p.kind(j) == ParticleKind::Wall && nearest.is_none_or(|(best, _)| d < best) {
+            nearest = Some((d, j));
+        }
+    });
+    let Some((_, j0)) = nearest else {
+        return Real::NAN;
+    };
+    let normal = p.normal[j0];
+    let axis = (0..D)
+        .max_by(|&a, &b| normal[a].abs().total_cmp(&normal[b].abs()))
+        .unwrap_or(0);
+    let layer = p.position[j0];
+    let (mut num, mut den) = (0.0, 0.0);
+    for_each_near(sim, x, |j, _| {
+        let r = p.position[j];
+        if p.kind(j) != ParticleKind::Wall || (r - layer).dot(&normal).abs() > 0.5 * dx {
+            return;
+        }
+        let w: Real = (0..D)
+            .filter(|&k| k != axis)
+            .map(|k| hat_mean((r[k] - x[k]) / dx, size / dx))
+            .product();
+        num += w * p.pressure[j];
+        den += w;
+    });
+    if den > 0.0 {
+        num / den
+    } else {
+        Real::NAN
+    }
+}
+
+/// Mean of the unit hat `φ(u) = max(0, 1 − |u|)` centred at `c` over `u ∈ [−a/2, a/2]`
+/// (its value at 0 when `a = 0`).
+fn hat_mean(c: Real, a: Real) -> Real {
+    let cumulative = |u: Real| {
+        let u = u.clamp(-1.0, 1.0);
+        if u <= 0.0 {
+            0.5 * (1.0 + u) * (1.0 + u)
+        } else {
+            1.0 - 0.5 * (1.0 - u) * (1.0 - u)
+        }
+    };
+    if a <= 1e-12 {
+        (1.0 - c.abs()).max(0.0)
+    } else {
+        (cumulative(0.5 * a - c) - cumulative(-0.5 * a - c)) / a
     }
 }
 
@@ -134,4 +204,133 @@ fn front<const D: usize>(sim: &Simulation<D>, max_height: Real, min_neighbors: u
         }
     }
     best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::setup::{build, Aabb, FluidBlock, Geometry};
+    use crate::simulation::{FailurePolicy, Method, Params};
+    use crate::stabilization::Stabilization;
+    use crate::time_step::TimeStepParams;
+
+    /// A still tank 1 m × 0.6 m with water 0.4 m deep at Δx = 0.1 m (not stepped).
+    fn tank() -> Simulation<2> {
+        let dx = 0.1;
+        let tank = Aabb {
+            min: Vector::<2>::new(0.0, 0.0),
+            max: Vector::<2>::new(1.0, 0.6),
+        };
+        let geometry = Geometry {
+            spacing: dx,
+            tank,
+            dummy_layers: 3,
+            fluid: vec![FluidBlock {
+                region: Aabb {
+                    min: tank.min,
+                    max: Vector::<2>::new(1.0, 0.4),
+                },
+                velocity: Vector::<2>::zeros(),
+            }],
+        };
+        let params = Params {
+            rest_density: 1000.0,
+            viscosity: 1e-6,
+            gravity: Vector::<2>::new(0.0, -9.81),
+            spacing: dx,
+            smoothing_length: 1.2 * dx,
+            method: Method::preset(Stabilization::Hybrid),
+            solver: crate::pressure::solve::SolverParams {
+                rel_tol: 1e-7,
+                abs_tol: 1e-9,
+                max_iters: 100,
+            },
+            on_solver_failure: FailurePolicy::Warn,
+            time_step: TimeStepParams {
+                cfl: 0.1,
+                viscous: 0.125,
+                force: 0.25,
+                dt_max: 1e-3,
+                velocity_scale: 2.0,
+            },
+            reorder_interval: 0,
+            spill_height: 0.6,
+            domain: Aabb {
+                min: Vector::<2>::new(-1.0, -1.0),
+                max: Vector::<2>::new(2.0, 2.0),
+            },
+        };
+        Simulation::new(params, build(&geometry, 1000.0))
+    }
+
+    fn linear(x: &Vector<2>) -> Real {
+        100.0 + 7.0 * x[0] + 50.0 * x[1]
+    }
+
+    /// The hat interpolant along a wall is exact for a linear field, and the mean over a sensor
+    /// of a linear field is its value at the centre: a wall sensor must read the linear field
+    /// at the wall layer (Δx/2 behind the face) to round-off, for any sensor size.
+    #[test]
+    fn wall_sensor_reads_a_linear_field_exactly() {
+        let mut sim = tank();
+        let p = &mut sim.particles;
+        for i in 0..p.len() {
+            p.pressure[i] = linear(&p.position[i]);
+        }
+        for size in [0.0, 0.05, 0.15] {
+            let side = Probe::WallPressure {
+                position: Vector::<2>::new(1.0, 0.23),
+                size,
+            };
+            let expected = linear(&Vector::<2>::new(1.05, 0.23));
+            assert!((side.sample(&sim) - expected).abs() < 1e-9, "size {size}");
+            let bed = Probe::WallPressure {
+                position: Vector::<2>::new(0.37, 0.0),
+                size,
+            };
+            let expected = linear(&Vector::<2>::new(0.37, -0.05));
+            assert!((bed.sample(&sim) - expected).abs() < 1e-9, "size {size}");
+        }
+    }
+
+    /// A sensor averages: a pressure spike on one wall particle is read at its hat weight, and
+    /// a wider sensor dilutes it in proportion to its size.
+    #[test]
+    fn wall_sensor_averages_over_its_size() {
+        let mut sim = tank();
+        let p = &mut sim.particles;
+        let spike = p
+            .walls()
+            .find(|&w| (p.position[w] - Vector::<2>::new(1.05, 0.25)).norm() < 1e-9)
+            .expect("wall particle at (1.05, 0.25)");
+        p.pressure[spike] = 1000.0;
+        let read = |size| {
+            Probe::WallPressure {
+                position: Vector::<2>::new(1.0, 0.25),
+                size,
+            }
+            .sample(&sim)
+        };
+        assert!((read(0.0) - 1000.0).abs() < 1e-9);
+        // Over 0.3 m the hat of area Δx = 0.1 m contributes a third.
+        assert!((read(0.3) - 1000.0 / 3.0).abs() < 1e-9);
+    }
+
+    /// The fluid probe interpolates the fluid only: walls at a different pressure do not leak in.
+    #[test]
+    fn fluid_probe_ignores_boundary_particles() {
+        let mut sim = tank();
+        let p = &mut sim.particles;
+        for i in 0..p.len() {
+            p.pressure[i] = if p.kind(i) == ParticleKind::Fluid {
+                500.0
+            } else {
+                -1.0e6
+            };
+        }
+        let probe = Probe::Pressure {
+            position: Vector::<2>::new(0.02, 0.02),
+        };
+        assert!((probe.sample(&sim) - 500.0).abs() < 1e-9);
+    }
 }

@@ -2,77 +2,170 @@
 //! keep the particle distribution regular, followed by a Taylor correction of the velocity.
 
 use crate::kernel::Kernel;
-use crate::math::{Matrix, Real, Vector};
+use crate::math::{min_symmetric_eigenvalue, Matrix, Real, Vector};
 use crate::neighbors::NeighborList;
-use crate::operators::{velocity_gradient, Correction};
+use crate::operators::{scalar_gradient, velocity_gradient, Correction};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-/// Shifting scheme (the `shifting` key of the case).
+/// Magnitude of the shifting coefficient `D` in `δr = −D ∇C` (the `diffusion` key).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Diffusion {
+    /// `D = A h²` (Lind et al. 2012, eq. 7.7a): particles at rest are shifted too.
+    Constant {
+        /// A [-].
+        a: Real,
+    },
+    /// `D = A h |u_i| Δt` (Skillen et al. 2013, eq. 7.7b): the shift scales with the distance a
+    /// particle travels in a step, so water at rest is not shifted.
+    Velocity {
+        /// A [-] (2 in Skillen et al. 2013).
+        a: Real,
+    },
+}
+
+impl Diffusion {
+    /// `D` [m²] for a particle with speed `speed` [m/s].
+    fn coefficient(self, h: Real, speed: Real, dt: Real) -> Real {
+        match self {
+            Diffusion::Constant { a } => a * h * h,
+            Diffusion::Velocity { a } => a * h * speed * dt,
+        }
+    }
+}
+
+impl Default for Diffusion {
+    /// `D = 2 h |u| Δt` (Skillen et al. 2013).
+    fn default() -> Self {
+        Diffusion::Velocity { a: 2.0 }
+    }
+}
+
+/// Which fields are Taylor-corrected to the shifted position (eq. 7.9; the `taylor` key).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Taylor {
+    /// Pressure only (default): `P_i ← P_i + (∇P)_i · δr_i`. Correcting the velocity as well
+    /// set off the dam-break blow-up (docs/theory.md §10).
+    #[default]
+    Pressure,
+    /// Velocity and pressure (Lind et al. 2012): also `u_i ← u_i + (∇u)_i δr_i`.
+    VelocityAndPressure,
+}
+
+/// Shifting scheme (the `shifting` key of the case). Both schemes compute
+/// `∇C_i = Σ_j V_j [1 + R (W_ij/W(Δx))^n] ∇̃_i W_ij` (eq. 7.6; `∇̃W`: eq. 7.6b) over fluid and
+/// submerged boundary particles, shift by `δr = −D ∇C` (capped at `max_shift Δx`), and differ in
+/// which particles are shifted only tangentially, `δr = −D (I − n⊗n) ∇C` with `n = ∇C/|∇C|`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum Shifting {
     /// No shifting.
     None,
-    /// Lind et al. (2012), free-surface aware (eq. 7.6–7.8): `δr = −A h² ∇C` in the interior,
-    /// with `∇C_i = Σ_j V_j [1 + R (W_ij/W(Δx))^n] ∇̃_i W_ij` (`∇̃W`: see eq. 7.6b), and only
-    /// its tangential part `−A h² (I − n⊗n) ∇C` near the surface: on surface particles, within
-    /// `2h` of one (the vicinity rule of Khayyer et al. 2017), or where `∇·r < div_r_threshold`.
-    /// Capped at `max_shift Δx`.
+    /// Lind et al. (2012), free-surface aware (eq. 7.8): tangential only on surface particles and
+    /// where `∇·r < div_r_threshold` (Lind's near-surface test), full shift elsewhere.
     Lind2012 {
-        /// Diffusion coefficient A [-] (default 0.1; method.md's 0.5 makes the shift itself
-        /// unstable: on a perturbed lattice the shift grows by about 1.2× per step).
-        a: Real,
+        /// Coefficient `D`.
+        #[serde(default)]
+        diffusion: Diffusion,
         /// Tensile-correction weight R [-] (0.2; Monaghan 2000).
+        #[serde(default = "default_r")]
         r: Real,
         /// Tensile-correction exponent n [-] (4).
+        #[serde(default = "default_n")]
         n: i32,
         /// Near-surface threshold on `∇·r` [-] (1.5 in 2D).
+        #[serde(default = "default_div_r_threshold")]
         div_r_threshold: Real,
         /// Cap on `|δr|` as a fraction of Δx [-] (0.2).
+        #[serde(default = "default_max_shift")]
         max_shift: Real,
+        /// Fields Taylor-corrected to the shifted position.
+        #[serde(default)]
+        taylor: Taylor,
     },
-    /// Lind et al. (2012) with the velocity-scaled coefficient of Skillen et al. (2013):
-    /// `D = A h |u_i| Δt` (eq. 7.7b) instead of `A h²`, so that particles at rest are not shifted.
-    Skillen2013 {
-        /// Coefficient A_s [-] (2).
-        a: Real,
+    /// Optimized particle shifting (Khayyer, Gotoh & Shimizu 2017; eq. 7.8b): tangential only on
+    /// surface particles and every particle within `2h` of one; no shift for splashes, where the
+    /// smallest eigenvalue λ of `L_i = Σ_j V_j ∇W_ij ⊗ (r_j − r_i)` is below `splash_lambda`.
+    Khayyer2017Ops {
+        /// Coefficient `D`.
+        #[serde(default)]
+        diffusion: Diffusion,
         /// Tensile-correction weight R [-] (0.2).
+        #[serde(default = "default_r")]
         r: Real,
         /// Tensile-correction exponent n [-] (4).
+        #[serde(default = "default_n")]
         n: i32,
-        /// Near-surface threshold on `∇·r` [-] (1.5 in 2D).
-        div_r_threshold: Real,
+        /// λ below which a particle is a splash and is not shifted [-] (0.2).
+        #[serde(default = "default_splash_lambda")]
+        splash_lambda: Real,
         /// Cap on `|δr|` as a fraction of Δx [-] (0.2).
+        #[serde(default = "default_max_shift")]
         max_shift: Real,
+        /// Fields Taylor-corrected to the shifted position.
+        #[serde(default)]
+        taylor: Taylor,
     },
 }
 
 impl Shifting {
-    /// Skillen et al. (2013) with the documented default coefficients.
-    pub const SKILLEN2013_DEFAULT: Shifting = Shifting::Skillen2013 {
-        a: 2.0,
+    /// Lind et al. (2012) with the velocity-scaled coefficient (the hybrid preset's shifting).
+    pub const LIND2012_DEFAULT: Shifting = Shifting::Lind2012 {
+        diffusion: Diffusion::Velocity { a: 2.0 },
         r: 0.2,
         n: 4,
         div_r_threshold: 1.5,
         max_shift: 0.2,
+        taylor: Taylor::Pressure,
     };
 
-    /// Lind et al. (2012) with the documented default coefficients.
-    pub const LIND2012_DEFAULT: Shifting = Shifting::Lind2012 {
-        a: 0.1,
+    /// Khayyer et al. (2017) OPS with the velocity-scaled coefficient.
+    pub const OPS_DEFAULT: Shifting = Shifting::Khayyer2017Ops {
+        diffusion: Diffusion::Velocity { a: 2.0 },
         r: 0.2,
         n: 4,
-        div_r_threshold: 1.5,
+        splash_lambda: 0.2,
         max_shift: 0.2,
+        taylor: Taylor::Pressure,
     };
 }
 
+fn default_r() -> Real {
+    0.2
+}
+
+fn default_n() -> i32 {
+    4
+}
+
+fn default_div_r_threshold() -> Real {
+    1.5
+}
+
+fn default_splash_lambda() -> Real {
+    0.2
+}
+
+fn default_max_shift() -> Real {
+    0.2
+}
+
 impl Default for Shifting {
-    /// No shifting, for now: see docs/theory.md §7.4 for the measurements behind this default.
+    /// The shifting of the hybrid preset (docs/theory.md §7.4 and §10 for the measurements).
     fn default() -> Self {
-        Shifting::None
+        Shifting::LIND2012_DEFAULT
     }
+}
+
+/// Which particles a scheme shifts only tangentially, or not at all.
+#[derive(Clone, Copy, Debug)]
+enum SurfaceRule {
+    /// Lind: surface particles and `∇·r` below the threshold.
+    DivR(Real),
+    /// OPS: surface particles and their `2h` vicinity; splash when λ is below the threshold.
+    Vicinity { splash_lambda: Real },
 }
 
 /// Reusable shifting buffers.
@@ -80,6 +173,7 @@ impl Default for Shifting {
 pub struct ShiftScratch<const D: usize> {
     shift: Vec<Vector<D>>,
     velocity_gradient: Vec<Matrix<D>>,
+    pressure_gradient: Vec<Vector<D>>,
 }
 
 /// What a shifting pass did.
@@ -117,9 +211,10 @@ pub struct ShiftInputs<'a, const D: usize> {
 }
 
 impl Shifting {
-    /// Shifts the fluid particles in `position` and Taylor-corrects their `velocity`,
-    /// `u_i ← u_i + (∇u)_i δr_i` with the corrected gradient evaluated before the shift
-    /// (Lind et al. 2012). Boundary particles do not move.
+    /// Shifts the fluid particles in `position` and Taylor-corrects their `velocity` and
+    /// `pressure`, `u_i ← u_i + (∇u)_i δr_i` and `P_i ← P_i + (∇P)_i · δr_i` with the corrected
+    /// gradients evaluated before the shift (Lind et al. 2012; eq. 7.9). Boundary particles do
+    /// not move. The pressure gradient is taken over all neighbours (walls carry `P`).
     ///
     /// The velocity gradient is taken over fluid neighbours only: with the no-slip wall values
     /// `u = U` it would contain the unresolved wall shear `|u|/Δx`, and at a thin front sliding
@@ -130,25 +225,43 @@ impl Shifting {
         inputs: &ShiftInputs<'_, D>,
         position: &mut [Vector<D>],
         velocity: &mut [Vector<D>],
+        pressure: &mut [Real],
         scratch: &mut ShiftScratch<D>,
     ) -> ShiftReport {
-        let (a, r, n, div_r_threshold, max_shift, velocity_scaled) = match *self {
+        let (diffusion, r, n, max_shift, rule, taylor) = match *self {
             Shifting::None => return ShiftReport::default(),
             Shifting::Lind2012 {
-                a,
+                diffusion,
                 r,
                 n,
                 div_r_threshold,
                 max_shift,
-            } => (a, r, n, div_r_threshold, max_shift, false),
-            Shifting::Skillen2013 {
-                a,
+                taylor,
+            } => (
+                diffusion,
                 r,
                 n,
-                div_r_threshold,
                 max_shift,
-            } => (a, r, n, div_r_threshold, max_shift, true),
+                SurfaceRule::DivR(div_r_threshold),
+                taylor,
+            ),
+            Shifting::Khayyer2017Ops {
+                diffusion,
+                r,
+                n,
+                splash_lambda,
+                max_shift,
+                taylor,
+            } => (
+                diffusion,
+                r,
+                n,
+                max_shift,
+                SurfaceRule::Vicinity { splash_lambda },
+                taylor,
+            ),
         };
+        let correct_velocity = taylor == Taylor::VelocityAndPressure;
         let ShiftInputs {
             list,
             kernel,
@@ -170,17 +283,21 @@ impl Shifting {
         scratch
             .velocity_gradient
             .resize(fluid.len(), Matrix::<D>::zeros());
-        let vel: &[Vector<D>] = velocity;
+        scratch
+            .pressure_gradient
+            .resize(fluid.len(), Vector::<D>::zeros());
+        let (vel, pres): (&[Vector<D>], &[Real]) = (velocity, pressure);
         let n_tangential: usize = scratch
             .shift
             .par_iter_mut()
             .zip(scratch.velocity_gradient.par_iter_mut())
+            .zip(scratch.pressure_gradient.par_iter_mut())
             .enumerate()
-            .map(|(k, (shift, grad_u))| {
+            .map(|(k, ((shift, grad_u), grad_p))| {
                 let i = f0 + k;
                 let (js, geo) = list.row(i);
                 let mut grad_c = Vector::<D>::zeros();
-                let mut div_r = 0.0;
+                let mut moment = Matrix::<D>::zeros();
                 let mut n_near = 0;
                 for (&j, g) in js.iter().zip(geo) {
                     if g.w <= 0.0 || !occupies[j as usize] {
@@ -190,24 +307,31 @@ impl Shifting {
                     let tensile = 1.0 + r * (g.w / w_dx).powi(n);
                     grad_c += g.r_ij
                         * (volume * tensile * repulsive_factor(g.f, g.r2(), inner, slope_inner));
-                    div_r -= volume * g.r_ij.dot(&g.grad());
+                    moment -= g.grad() * g.r_ij.transpose() * volume;
                 }
                 *grad_u = velocity_gradient(js, geo, vel, i, |j| fluid.contains(&j), correction);
+                *grad_p = scalar_gradient(js, geo, pres, i, |_| true, correction)
+                    .unwrap_or_else(Vector::<D>::zeros);
+                *shift = Vector::<D>::zeros();
                 if n_near <= D {
-                    *shift = Vector::<D>::zeros();
                     return 0;
                 }
-                let d_coef = if velocity_scaled {
-                    a * h * vel[i].norm() * dt
-                } else {
-                    a * h * h
+                let near_surface = match rule {
+                    SurfaceRule::DivR(threshold) => free_surface[i] || moment.trace() < threshold,
+                    SurfaceRule::Vicinity { splash_lambda } => {
+                        let sym = (moment + moment.transpose()) * 0.5;
+                        if min_symmetric_eigenvalue(&sym) < splash_lambda {
+                            return 0;
+                        }
+                        free_surface[i]
+                            || js.iter().zip(geo).any(|(&j, g)| {
+                                g.w > 0.0
+                                    && fluid.contains(&(j as usize))
+                                    && free_surface[j as usize]
+                            })
+                    }
                 };
-                let mut delta = -grad_c * d_coef;
-                let near_surface = free_surface[i]
-                    || div_r < div_r_threshold
-                    || js.iter().zip(geo).any(|(&j, g)| {
-                        g.w > 0.0 && fluid.contains(&(j as usize)) && free_surface[j as usize]
-                    });
+                let mut delta = -grad_c * diffusion.coefficient(h, vel[i].norm(), dt);
                 if near_surface {
                     let norm = grad_c.norm();
                     if norm > 0.0 {
@@ -223,15 +347,22 @@ impl Shifting {
                 usize::from(near_surface)
             })
             .sum();
-        let shift = &scratch.shift;
-        let grad = &scratch.velocity_gradient;
+        let (shift, grad_u, grad_p) = (
+            &scratch.shift,
+            &scratch.velocity_gradient,
+            &scratch.pressure_gradient,
+        );
         position[fluid.clone()]
             .par_iter_mut()
-            .zip(velocity[fluid].par_iter_mut())
+            .zip(velocity[fluid.clone()].par_iter_mut())
+            .zip(pressure[fluid].par_iter_mut())
             .enumerate()
-            .for_each(|(k, (x, u))| {
+            .for_each(|(k, ((x, u), p))| {
                 *x += shift[k];
-                *u += grad[k] * shift[k];
+                if correct_velocity {
+                    *u += grad_u[k] * shift[k];
+                }
+                *p += grad_p[k].dot(&shift[k]);
             });
         let max_shift = crate::math::max_by(shift.len(), |k| shift[k].norm());
         ShiftReport {
@@ -258,6 +389,17 @@ fn repulsive_factor(f: Real, r2: Real, inner: Real, slope_inner: Real) -> Real {
 mod tests {
     use super::*;
 
+    /// Lind et al. (2012) with the constant coefficient `D = 0.1 h²`, which shifts particles at
+    /// rest (the velocity-scaled default would not move them in these tests).
+    const LIND_CONSTANT: Shifting = Shifting::Lind2012 {
+        diffusion: Diffusion::Constant { a: 0.1 },
+        r: 0.2,
+        n: 4,
+        div_r_threshold: 1.5,
+        max_shift: 0.2,
+        taylor: Taylor::VelocityAndPressure,
+    };
+
     /// A square lattice of fluid with one particle displaced: Lind shifting must move it back
     /// towards its lattice site, by less than the displacement (no overshoot).
     #[test]
@@ -277,6 +419,7 @@ mod tests {
         list.build(&kernel, &pos, kernel.support());
         let flags = vec![false; pos.len()];
         let mut vel = vec![Vector::<2>::zeros(); pos.len()];
+        let mut pres = vec![0.0; pos.len()];
         let before = pos[centre];
         let inputs = ShiftInputs {
             list: &list,
@@ -290,7 +433,7 @@ mod tests {
             dt: 1.0,
         };
         let mut scratch = ShiftScratch::default();
-        Shifting::LIND2012_DEFAULT.apply(&inputs, &mut pos, &mut vel, &mut scratch);
+        LIND_CONSTANT.apply(&inputs, &mut pos, &mut vel, &mut pres, &mut scratch);
         let moved = pos[centre] - before;
         assert!(
             moved.dot(&eps) < 0.0,
@@ -328,6 +471,7 @@ mod tests {
         let flags = vec![false; pos.len()];
         let occupies = vec![true; pos.len()];
         let mut vel = vec![Vector::<2>::zeros(); pos.len()];
+        let mut pres = vec![0.0; pos.len()];
         let mut list = NeighborList::<2>::default();
         let mut scratch = ShiftScratch::default();
         let mut shifts = Vec::new();
@@ -345,8 +489,8 @@ mod tests {
                 dt: 1.0,
             };
             shifts.push(
-                Shifting::LIND2012_DEFAULT
-                    .apply(&inputs, &mut pos, &mut vel, &mut scratch)
+                LIND_CONSTANT
+                    .apply(&inputs, &mut pos, &mut vel, &mut pres, &mut scratch)
                     .max_shift,
             );
         }

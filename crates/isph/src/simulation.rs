@@ -87,8 +87,13 @@ pub struct Params<const D: usize> {
     pub time_step: TimeStepParams,
     /// Re-order fluid particles by cell every this many steps (0: never).
     pub reorder_interval: usize,
-    /// A fluid particle outside this box stops the run [m].
+    /// A fluid particle outside this box stops the run [m], unless it left above
+    /// `spill_height`.
     pub domain: Aabb<D>,
+    /// Top of the tank walls [m]: a fluid particle that leaves `domain` above this height has
+    /// spilled over a wall and is removed from the simulation (counted in
+    /// [`StepReport::n_removed`]); DualSPHysics likewise excludes particles that leave its domain.
+    pub spill_height: Real,
 }
 
 /// What one step did (stage S11 diagnostics).
@@ -118,6 +123,8 @@ pub struct StepReport {
     pub max_divergence: Real,
     /// Largest `|ρ*/ρ0 − 1|` over interior fluid particles [-].
     pub max_density_error: Real,
+    /// Fluid particles removed this step because they spilled over a wall.
+    pub n_removed: usize,
 }
 
 /// Why a step failed. The state is left as it was at the failure, for diagnosis.
@@ -145,7 +152,23 @@ pub enum StepError {
         /// Upper corner of the domain [m].
         max: Vec<Real>,
     },
+    /// A particle became faster than [`BLOW_UP_SPEED_RATIO`] times the velocity scale.
+    #[error("at t = {time:.6} s: a particle moves at {speed:.3e} m/s, above the blow-up limit of {limit:.3} m/s (50 u_ref); the flow has blown up")]
+    BlowUp {
+        /// Time at the start of the failed step [s].
+        time: Real,
+        /// Fastest particle speed [m/s].
+        speed: Real,
+        /// The limit [m/s].
+        limit: Real,
+    },
 }
+
+/// Fastest particle speed, as a multiple of the velocity scale `u_ref = √(g H)`, that a step
+/// accepts: free-surface flows stay below a few `u_ref` (a dam-break front runs at `2 u_ref`),
+/// so a speed this high means the flow has blown up, and the Δt it would force (below
+/// `10⁻³` of the start-up step) would stall the run instead of stopping it.
+pub const BLOW_UP_SPEED_RATIO: Real = 50.0;
 
 /// Reusable per-step buffers: after the first step, `step` allocates nothing.
 #[derive(Debug, Default)]
@@ -220,7 +243,7 @@ impl<const D: usize> Simulation<D> {
 
     /// One projection step (method.md §5; Shao & Lo 2003, Zhang et al. 2018), stages S0–S11.
     pub fn step(&mut self) -> Result<StepReport, StepError> {
-        let dt_choice = self.select_time_step(); // S0
+        let dt_choice = self.select_time_step()?; // S0
         let dt = dt_choice.dt;
         let t_next = self.time + dt;
         self.motion.place(t_next, &mut self.particles); // S1
@@ -250,7 +273,7 @@ impl<const D: usize> Simulation<D> {
         );
         self.time = t_next; // S11
         self.steps += 1;
-        self.check_domain()?;
+        let n_removed = self.remove_spilled()?;
         let (max_divergence, max_density_error) = self.incompressibility_errors();
         Ok(StepReport {
             dt,
@@ -265,19 +288,29 @@ impl<const D: usize> Simulation<D> {
             max_shift: shift.max_shift,
             max_divergence,
             max_density_error,
+            n_removed,
         })
     }
 
     /// S0: `Δt` from the CFL, viscous and force limits (eq. 8.1), with `u^n`.
-    fn select_time_step(&self) -> crate::time_step::TimeStep {
+    /// S0, with the blow-up guard: a speed above [`BLOW_UP_SPEED_RATIO`] `u_ref` stops the run.
+    fn select_time_step(&self) -> Result<crate::time_step::TimeStep, StepError> {
         let p = &self.particles;
         let u_max = max_by(p.len(), |i| p.velocity[i].norm());
-        self.params.time_step.select(
+        let limit = BLOW_UP_SPEED_RATIO * self.params.time_step.velocity_scale;
+        if u_max.is_nan() || u_max > limit {
+            return Err(StepError::BlowUp {
+                time: self.time,
+                speed: u_max,
+                limit,
+            });
+        }
+        Ok(self.params.time_step.select(
             self.kernel.smoothing_length(),
             u_max,
             self.params.viscosity,
             self.f_max,
-        )
+        ))
     }
 
     fn reorder_if_due(&mut self) {
@@ -547,19 +580,30 @@ impl<const D: usize> Simulation<D> {
             &inputs,
             &mut p.position,
             &mut p.velocity,
+            &mut p.pressure,
             &mut self.scratch.shift,
         )
     }
 
-    fn check_domain(&self) -> Result<(), StepError> {
+    /// Removes the fluid particles that left the domain over the top of the walls; any other
+    /// particle outside the domain (or with a non-finite position) is a failure.
+    fn remove_spilled(&mut self) -> Result<usize, StepError> {
         let p = &self.particles;
         let d = &self.params.domain;
+        let spill = self.params.spill_height;
+        let outside = |r: &Vector<D>| !d.contains(r);
         let bad = p.fluid().into_par_iter().find_first(|&i| {
             let r = &p.position[i];
-            !(0..D).all(|c| r[c].is_finite()) || !d.contains(r)
+            !(0..D).all(|c| r[c].is_finite()) || (outside(r) && r[D - 1] <= spill)
         });
         match bad {
-            None => Ok(()),
+            None => {
+                if p.fluid().into_par_iter().any(|i| outside(&p.position[i])) {
+                    Ok(self.particles.remove_fluid(outside))
+                } else {
+                    Ok(0)
+                }
+            }
             Some(i) => Err(StepError::ParticleLeftDomain {
                 time: self.time,
                 id: p.id[i],

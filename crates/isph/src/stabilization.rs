@@ -1,0 +1,100 @@
+//! Stabilization presets (method.md §9, docs/theory.md §8): the `stabilization` key of the case
+//! picks the source term, pressure gradient, shifting and collision model together; a case may
+//! still set any of them on its own, which then overrides the preset.
+
+use crate::boundary::Collision;
+use crate::free_surface::FreeSurface;
+use crate::operators::{Divergence, Gradient};
+use crate::pressure::assemble::WallCondition;
+use crate::pressure::source::Source;
+use crate::shifting::Shifting;
+use crate::simulation::{Method, OperatorDensity};
+use crate::turbulence::Turbulence;
+use serde::{Deserialize, Serialize};
+
+/// Stabilization preset.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stabilization {
+    /// The hybrid scheme (default): mixed source `α = 0.05` (Zhang et al. 2018), Ma (2008)
+    /// corrected gradient, free-surface-aware Lind et al. (2012) shifting with the
+    /// velocity-scaled coefficient of Skillen et al. (2013), and the pair-collision model
+    /// (Lee et al. 2011).
+    #[default]
+    Hybrid,
+    /// The plain Shao & Lo (2003) scheme: density-invariant source, standard antisymmetric
+    /// gradient, no shifting, no collision model.
+    None,
+}
+
+impl Stabilization {
+    /// PPE source term of the preset.
+    pub fn source(self) -> Source {
+        match self {
+            Stabilization::Hybrid => Source::default(),
+            Stabilization::None => Source::DensityInvariant,
+        }
+    }
+
+    /// Pressure gradient of the preset.
+    pub fn gradient(self) -> Gradient {
+        match self {
+            Stabilization::Hybrid => Gradient::CorrectedMa2008,
+            Stabilization::None => Gradient::StandardSph,
+        }
+    }
+
+    /// Particle shifting of the preset.
+    pub fn shifting(self) -> Shifting {
+        match self {
+            Stabilization::Hybrid => Shifting::default(),
+            Stabilization::None => Shifting::None,
+        }
+    }
+
+    /// Collision model of the preset.
+    pub fn collision(self) -> Collision {
+        match self {
+            Stabilization::Hybrid => Collision::default(),
+            Stabilization::None => Collision::None,
+        }
+    }
+}
+
+impl Method {
+    /// The method of a preset, with the documented defaults for every other choice.
+    pub fn preset(stabilization: Stabilization) -> Method {
+        Method {
+            source: stabilization.source(),
+            gradient: stabilization.gradient(),
+            divergence: Divergence::default(),
+            moment_guard: 1e-2,
+            free_surface: FreeSurface::default(),
+            wall: WallCondition::default(),
+            density: OperatorDensity::default(),
+            shifting: stabilization.shifting(),
+            turbulence: Turbulence::default(),
+            collision: stabilization.collision(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_differ_in_every_component() {
+        let (h, n) = (
+            Method::preset(Stabilization::Hybrid),
+            Method::preset(Stabilization::None),
+        );
+        assert_eq!(h.source, Source::Mixed { alpha: 0.05 });
+        assert_eq!(n.source, Source::DensityInvariant);
+        assert_ne!(h.gradient, n.gradient);
+        assert_eq!(n.shifting, Shifting::None);
+        assert!(matches!(h.shifting, Shifting::Lind2012 { .. }));
+        assert_eq!(n.collision, Collision::None);
+        assert_ne!(h.collision, Collision::None);
+    }
+}
