@@ -4,7 +4,7 @@
 use crate::kernel::Kernel;
 use crate::math::{min_symmetric_eigenvalue, Matrix, Real, Vector};
 use crate::neighbors::NeighborList;
-use crate::operators::{scalar_gradient, velocity_gradient, Correction};
+use crate::operators::{scalar_gradient, Correction};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -46,12 +46,12 @@ impl Default for Diffusion {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Taylor {
-    /// Pressure only (default): `P_i ← P_i + (∇P)_i · δr_i`. Correcting the velocity as well
-    /// set off the dam-break blow-up (docs/theory.md §10).
+    /// Velocity and pressure (default; Lind et al. 2012): `u_i ← u_i + (∇u)_i δr_i` with the
+    /// kernel-sum gradient of eq. 7.9b, and `P_i ← P_i + (∇P)_i · δr_i`.
     #[default]
-    Pressure,
-    /// Velocity and pressure (Lind et al. 2012): also `u_i ← u_i + (∇u)_i δr_i`.
     VelocityAndPressure,
+    /// Pressure only: the velocity is carried unchanged to the new position.
+    Pressure,
 }
 
 /// Shifting scheme (the `shifting` key of the case). Both schemes compute
@@ -118,7 +118,7 @@ impl Shifting {
         n: 4,
         div_r_threshold: 1.5,
         max_shift: 0.2,
-        taylor: Taylor::Pressure,
+        taylor: Taylor::VelocityAndPressure,
     };
 
     /// Khayyer et al. (2017) OPS with the velocity-scaled coefficient.
@@ -128,7 +128,7 @@ impl Shifting {
         n: 4,
         splash_lambda: 0.2,
         max_shift: 0.2,
-        taylor: Taylor::Pressure,
+        taylor: Taylor::VelocityAndPressure,
     };
 }
 
@@ -211,15 +211,18 @@ pub struct ShiftInputs<'a, const D: usize> {
 }
 
 impl Shifting {
-    /// Shifts the fluid particles in `position` and Taylor-corrects their `velocity` and
-    /// `pressure`, `u_i ← u_i + (∇u)_i δr_i` and `P_i ← P_i + (∇P)_i · δr_i` with the corrected
-    /// gradients evaluated before the shift (Lind et al. 2012; eq. 7.9). Boundary particles do
-    /// not move. The pressure gradient is taken over all neighbours (walls carry `P`).
+    /// Shifts the fluid particles in `position` and Taylor-corrects their `pressure`,
+    /// `P_i ← P_i + (∇P)_i · δr_i` (eq. 7.9, corrected gradient over all neighbours: walls carry
+    /// `P`), and, with [`Taylor::VelocityAndPressure`], their `velocity`,
+    /// `u_i ← u_i + (∇u)_i δr_i` with `(∇u)_i = Σ_{j∈F} V0 (u_j − u_i) ⊗ ∇_i W_ij` (eq. 7.9b),
+    /// both evaluated before the shift (Lind et al. 2012). Boundary particles do not move.
     ///
-    /// The velocity gradient is taken over fluid neighbours only: with the no-slip wall values
-    /// `u = U` it would contain the unresolved wall shear `|u|/Δx`, and at a thin front sliding
-    /// on a wall the correction `(∇u) δr` then multiplied the velocity by `1 + O(|δr|/Δx)` every
-    /// step (measured: front particles accelerating to 3–6× the front speed).
+    /// The velocity gradient is the plain kernel sum over fluid neighbours only:
+    /// - with the no-slip wall values `u = U` it would contain the unresolved wall shear
+    ///   `|u|/Δx`, and at a thin front on a wall the correction then multiplied the velocity every
+    ///   step (measured: front particles accelerating to 3–6× the front speed);
+    /// - the Ma (2008) corrected form (eq. 3.8) set off the dam-break blow-up at T = 3.4; the
+    ///   kernel sum, which under-reads a gradient where the support is truncated, does not.
     pub fn apply<const D: usize>(
         &self,
         inputs: &ShiftInputs<'_, D>,
@@ -309,7 +312,14 @@ impl Shifting {
                         * (volume * tensile * repulsive_factor(g.f, g.r2(), inner, slope_inner));
                     moment -= g.grad() * g.r_ij.transpose() * volume;
                 }
-                *grad_u = velocity_gradient(js, geo, vel, i, |j| fluid.contains(&j), correction);
+                *grad_u = Matrix::<D>::zeros();
+                if correct_velocity {
+                    for (&j, g) in js.iter().zip(geo) {
+                        if fluid.contains(&(j as usize)) {
+                            *grad_u += (vel[j as usize] - vel[i]) * (g.grad() * volume).transpose();
+                        }
+                    }
+                }
                 *grad_p = scalar_gradient(js, geo, pres, i, |_| true, correction)
                     .unwrap_or_else(Vector::<D>::zeros);
                 *shift = Vector::<D>::zeros();
