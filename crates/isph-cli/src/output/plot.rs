@@ -354,6 +354,383 @@ pub fn line_chart(
     Ok(())
 }
 
+/// A shaded band `(x, lower, upper)`, e.g. the 2.5–97.5 % percentiles of repeated
+/// experiments, drawn behind the series of an [`overlay_chart`].
+#[derive(Debug, Clone, Copy)]
+pub struct Band<'a> {
+    /// Legend text; an empty label gives no legend entry.
+    pub label: &'a str,
+    /// `(x, lower, upper)` sorted by x; points with a non-finite value are skipped.
+    pub points: &'a [(f64, f64, f64)],
+}
+
+/// Colour of the shaded band of an [`overlay_chart`].
+const BAND_COLOUR: RGBColor = RGBColor(0x9e, 0xb9, 0xd4);
+
+/// Smallest and largest finite x and y over the series and the band.
+fn overlay_bounds(
+    series: &[Series<'_>],
+    band: Option<&Band<'_>>,
+) -> Option<((f64, f64), (f64, f64))> {
+    let band_points: Vec<(f64, f64)> = band
+        .map(|b| {
+            b.points
+                .iter()
+                .flat_map(|&(x, lo, hi)| [(x, lo), (x, hi)])
+                .collect()
+        })
+        .unwrap_or_default();
+    let mut all: Vec<Series<'_>> = series.to_vec();
+    all.push(Series {
+        label: "",
+        points: &band_points,
+        style: Style::Points,
+    });
+    data_bounds(&all)
+}
+
+/// Writes a time-series overlay (1000×700 px): the simulation and reference series as in
+/// [`line_chart`], and optionally a shaded band behind them (the band's finite points, drawn as
+/// one polygon between its lower and upper curves).
+///
+/// # Errors
+///
+/// As [`line_chart`]; [`PlotError::NoData`] if neither the series nor the band has a finite
+/// point.
+pub fn overlay_chart(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series<'_>],
+    band: Option<Band<'_>>,
+) -> Result<(), PlotError> {
+    let ((x_min, x_max), (y_min, y_max)) =
+        overlay_bounds(series, band.as_ref()).ok_or_else(|| PlotError::NoData {
+            path: path.to_path_buf(),
+        })?;
+    ensure_font().map_err(|message| PlotError::Font {
+        path: path.to_path_buf(),
+        message,
+    })?;
+    let draw_err = |e: &dyn std::fmt::Display| PlotError::Draw {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    let root = BitMapBackend::new(path, (WIDTH, HEIGHT)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| draw_err(&e))?;
+    let (x_range, y_range) = (padded_range(x_min, x_max), padded_range(y_min, y_max));
+    let (x_ticks, y_ticks) = (
+        TickFormat::for_range(&x_range),
+        TickFormat::for_range(&y_range),
+    );
+    let x_tick_label = move |v: &f64| x_ticks.label(*v);
+    let y_tick_label = move |v: &f64| y_ticks.label(*v);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, (FONT_FAMILY, 30))
+        .margin(20)
+        .x_label_area_size(60)
+        .y_label_area_size(90)
+        .build_cartesian_2d(x_range, y_range)
+        .map_err(|e| draw_err(&e))?;
+    chart
+        .configure_mesh()
+        .x_labels(N_TICKS)
+        .y_labels(N_TICKS)
+        .x_label_formatter(&x_tick_label)
+        .y_label_formatter(&y_tick_label)
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .label_style((FONT_FAMILY, 16))
+        .axis_desc_style((FONT_FAMILY, 20))
+        .light_line_style(RGBColor(0xee, 0xee, 0xee))
+        .bold_line_style(RGBColor(0xcc, 0xcc, 0xcc))
+        .draw()
+        .map_err(|e| draw_err(&e))?;
+
+    let mut any_label = false;
+    if let Some(b) = band {
+        let finite: Vec<(f64, f64, f64)> = b
+            .points
+            .iter()
+            .copied()
+            .filter(|&(x, lo, hi)| x.is_finite() && lo.is_finite() && hi.is_finite())
+            .collect();
+        let outline: Vec<(f64, f64)> = finite
+            .iter()
+            .map(|&(x, _, hi)| (x, hi))
+            .chain(finite.iter().rev().map(|&(x, lo, _)| (x, lo)))
+            .collect();
+        let style = BAND_COLOUR.filled();
+        let annotation = chart
+            .draw_series(std::iter::once(Polygon::new(outline, style)))
+            .map_err(|e| draw_err(&e))?;
+        if !b.label.is_empty() {
+            any_label = true;
+            annotation
+                .label(b.label)
+                .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 24, y + 6)], style));
+        }
+    }
+    for (i, s) in series.iter().enumerate() {
+        let colour = series_colour(i);
+        match s.style {
+            Style::Line => {
+                let style = colour.stroke_width(2);
+                for (k, run) in finite_runs(s.points).enumerate() {
+                    let annotation = chart
+                        .draw_series(LineSeries::new(run.iter().copied(), style))
+                        .map_err(|e| draw_err(&e))?;
+                    if k == 0 && !s.label.is_empty() {
+                        any_label = true;
+                        annotation.label(s.label).legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 24, y)], style)
+                        });
+                    }
+                }
+            }
+            Style::Points => {
+                let style = colour.filled();
+                let annotation = chart
+                    .draw_series(
+                        s.points
+                            .iter()
+                            .filter(|p| is_finite(p))
+                            .map(|&p| Circle::new(p, 3, style)),
+                    )
+                    .map_err(|e| draw_err(&e))?;
+                if !s.label.is_empty() {
+                    any_label = true;
+                    annotation
+                        .label(s.label)
+                        .legend(move |(x, y)| Circle::new((x + 12, y), 4, style));
+                }
+            }
+        }
+    }
+    if any_label {
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .label_font((FONT_FAMILY, 16))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| draw_err(&e))?;
+    }
+    root.present().map_err(|e| draw_err(&e))?;
+    Ok(())
+}
+
+/// Colour of a value at fraction `s` ∈ [0, 1] of the colour scale: linear between five stops
+/// from dark blue (low) through cyan and yellow to dark red (high).
+pub fn scale_colour(s: f64) -> RGBColor {
+    const STOPS: [(f64, f64, f64); 5] = [
+        (0.10, 0.10, 0.55),
+        (0.00, 0.55, 0.95),
+        (0.30, 0.85, 0.70),
+        (0.98, 0.85, 0.15),
+        (0.70, 0.05, 0.05),
+    ];
+    let s = if s.is_finite() {
+        s.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let x = s * (STOPS.len() - 1) as f64;
+    let k = (x.floor() as usize).min(STOPS.len() - 2);
+    let f = x - k as f64;
+    let (a, b) = (STOPS[k], STOPS[k + 1]);
+    let channel = |u: f64, v: f64| ((u + (v - u) * f) * 255.0).round() as u8;
+    RGBColor(channel(a.0, b.0), channel(a.1, b.1), channel(a.2, b.2))
+}
+
+/// Width of the colour-bar strip of a [`pressure_snapshot`], in pixels.
+const COLOUR_BAR_WIDTH: u32 = 170;
+
+/// Extends one of two padded ranges so that one data unit has the same length in pixels on
+/// both axes of a plotting area `width × height` px.
+fn equal_aspect(x: Range<f64>, y: Range<f64>, width: f64, height: f64) -> (Range<f64>, Range<f64>) {
+    let (sx, sy) = (x.end - x.start, y.end - y.start);
+    let widen = |r: Range<f64>, span: f64| {
+        let c = 0.5 * (r.start + r.end);
+        (c - 0.5 * span)..(c + 0.5 * span)
+    };
+    if sx / sy > width / height {
+        (x, widen(y, sx * height / width))
+    } else {
+        (widen(x, sy * width / height), y)
+    }
+}
+
+/// Writes a particle snapshot (1000×700 px): one disc per particle at `positions` [m], of
+/// diameter `spacing` [m] on the chart's scale (at least 2 px), coloured by `values` on a scale
+/// from their minimum to their maximum, with equal axis scales and a labelled colour bar titled
+/// `value_label`. Particles with a non-finite position or value are skipped.
+///
+/// # Errors
+///
+/// [`PlotError::NoData`] if no particle is finite or `positions` and `values` differ in length;
+/// otherwise as [`line_chart`].
+pub fn pressure_snapshot(
+    path: &Path,
+    title: &str,
+    positions: &[(f64, f64)],
+    values: &[f64],
+    spacing: f64,
+    value_label: &str,
+) -> Result<(), PlotError> {
+    let no_data = || PlotError::NoData {
+        path: path.to_path_buf(),
+    };
+    if positions.len() != values.len() {
+        return Err(no_data());
+    }
+    let particles: Vec<((f64, f64), f64)> = positions
+        .iter()
+        .copied()
+        .zip(values.iter().copied())
+        .filter(|(p, v)| is_finite(p) && v.is_finite())
+        .collect();
+    let points: Vec<(f64, f64)> = particles.iter().map(|p| p.0).collect();
+    let ((x_min, x_max), (y_min, y_max)) = data_bounds(&[Series {
+        label: "",
+        points: &points,
+        style: Style::Points,
+    }])
+    .ok_or_else(no_data)?;
+    let (v_min, v_max) = particles
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p.1), b.max(p.1))
+        });
+    ensure_font().map_err(|message| PlotError::Font {
+        path: path.to_path_buf(),
+        message,
+    })?;
+    let draw_err = |e: &dyn std::fmt::Display| PlotError::Draw {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    let root = BitMapBackend::new(path, (WIDTH, HEIGHT)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| draw_err(&e))?;
+    let root = root
+        .titled(title, (FONT_FAMILY, 30))
+        .map_err(|e| draw_err(&e))?;
+    let (main, bar) = root.split_horizontally(WIDTH - COLOUR_BAR_WIDTH);
+
+    // Plotting area: the main area less the margins and the label areas.
+    let (main_w, main_h) = main.dim_in_pixel();
+    let (area_w, area_h) = (
+        f64::from(main_w.saturating_sub(2 * 20 + 90).max(1)),
+        f64::from(main_h.saturating_sub(2 * 20 + 60).max(1)),
+    );
+    let (x_range, y_range) = equal_aspect(
+        padded_range(x_min - 0.5 * spacing, x_max + 0.5 * spacing),
+        padded_range(y_min - 0.5 * spacing, y_max + 0.5 * spacing),
+        area_w,
+        area_h,
+    );
+    let pixels_per_metre = area_w / (x_range.end - x_range.start);
+    let radius = (0.5 * spacing * pixels_per_metre).round().max(1.0) as i32;
+    let (x_ticks, y_ticks) = (
+        TickFormat::for_range(&x_range),
+        TickFormat::for_range(&y_range),
+    );
+    let x_tick_label = move |v: &f64| x_ticks.label(*v);
+    let y_tick_label = move |v: &f64| y_ticks.label(*v);
+    let mut chart = ChartBuilder::on(&main)
+        .margin(20)
+        .x_label_area_size(60)
+        .y_label_area_size(90)
+        .build_cartesian_2d(x_range, y_range)
+        .map_err(|e| draw_err(&e))?;
+    chart
+        .configure_mesh()
+        .x_labels(N_TICKS)
+        .y_labels(N_TICKS)
+        .x_label_formatter(&x_tick_label)
+        .y_label_formatter(&y_tick_label)
+        .x_desc("x [m]")
+        .y_desc("y [m]")
+        .label_style((FONT_FAMILY, 16))
+        .axis_desc_style((FONT_FAMILY, 20))
+        .light_line_style(RGBColor(0xf4, 0xf4, 0xf4))
+        .bold_line_style(RGBColor(0xdd, 0xdd, 0xdd))
+        .draw()
+        .map_err(|e| draw_err(&e))?;
+    let v_span = v_max - v_min;
+    let fraction = move |v: f64| {
+        if v_span > 0.0 {
+            (v - v_min) / v_span
+        } else {
+            0.5
+        }
+    };
+    chart
+        .draw_series(
+            particles
+                .iter()
+                .map(|&(p, v)| Circle::new(p, radius, scale_colour(fraction(v)).filled())),
+        )
+        .map_err(|e| draw_err(&e))?;
+
+    let bar_range = padded_range(v_min, v_max);
+    let bar_ticks = TickFormat::for_range(&bar_range);
+    let bar_tick_label = move |v: &f64| bar_ticks.label(*v);
+    let mut scale = ChartBuilder::on(&bar)
+        .caption(value_label, (FONT_FAMILY, 18))
+        .margin_top(20)
+        .margin_bottom(80)
+        .margin_right(10)
+        .y_label_area_size(90)
+        .build_cartesian_2d(0.0..1.0, bar_range.clone())
+        .map_err(|e| draw_err(&e))?;
+    scale
+        .configure_mesh()
+        .disable_x_mesh()
+        .disable_x_axis()
+        .disable_y_mesh()
+        .y_labels(N_TICKS)
+        .y_label_formatter(&bar_tick_label)
+        .label_style((FONT_FAMILY, 16))
+        .draw()
+        .map_err(|e| draw_err(&e))?;
+    const BAR_STEPS: usize = 100;
+    let step = (v_max - v_min) / BAR_STEPS as f64;
+    if step > 0.0 {
+        scale
+            .draw_series((0..BAR_STEPS).map(|k| {
+                let v0 = v_min + k as f64 * step;
+                Rectangle::new(
+                    [(0.0, v0), (1.0, v0 + step)],
+                    scale_colour((k as f64 + 0.5) / BAR_STEPS as f64).filled(),
+                )
+            }))
+            .map_err(|e| draw_err(&e))?;
+    }
+    let extremes = format!("min {}\nmax {}", fmt_extreme(v_min), fmt_extreme(v_max));
+    for (k, line) in extremes.lines().enumerate() {
+        bar.draw_text(
+            line,
+            &(FONT_FAMILY, 16).into_text_style(&bar),
+            (10, (HEIGHT as i32 - 110) + 22 * k as i32),
+        )
+        .map_err(|e| draw_err(&e))?;
+    }
+    root.present().map_err(|e| draw_err(&e))?;
+    Ok(())
+}
+
+/// A colour-bar extreme with four significant digits.
+fn fmt_extreme(v: f64) -> String {
+    if v != 0.0 && !(1e-3..1e5).contains(&v.abs()) {
+        format!("{v:.3e}")
+    } else {
+        format!("{v:.4}")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -546,5 +923,77 @@ mod tests {
                 assert_ne!(a, b);
             }
         }
+    }
+
+    #[test]
+    fn overlay_with_band_writes_png() {
+        let band: Vec<(f64, f64, f64)> = (0..=50)
+            .map(|i| {
+                let t = f64::from(i) * 0.1;
+                (t, t.sin() - 0.2, t.sin() + 0.2)
+            })
+            .collect();
+        let line: Vec<(f64, f64)> = band.iter().map(|&(t, _, _)| (t, t.sin())).collect();
+        let path = temp_png("overlay");
+        overlay_chart(
+            &path,
+            "band",
+            "t* [-]",
+            "p* [-]",
+            &[Series {
+                label: "sim",
+                points: &line,
+                style: Style::Line,
+            }],
+            Some(Band {
+                label: "2.5–97.5 %",
+                points: &band,
+            }),
+        )
+        .expect("chart written");
+        assert_eq!(png_size(&path), (WIDTH, HEIGHT));
+        std::fs::remove_file(&path).ok();
+        // A band alone has data; nothing at all has none.
+        let path = temp_png("overlay-band-only");
+        overlay_chart(
+            &path,
+            "t",
+            "x",
+            "y",
+            &[],
+            Some(Band {
+                label: "",
+                points: &band,
+            }),
+        )
+        .expect("band only");
+        std::fs::remove_file(&path).ok();
+        let err = overlay_chart(&path, "t", "x", "y", &[], None).expect_err("no data");
+        assert!(matches!(err, PlotError::NoData { .. }));
+    }
+
+    #[test]
+    fn snapshot_writes_png_and_checks_lengths() {
+        let positions: Vec<(f64, f64)> = (0..200)
+            .map(|k| (0.05 * f64::from(k % 20), 0.05 * f64::from(k / 20)))
+            .collect();
+        let values: Vec<f64> = positions.iter().map(|p| 4905.0 - 9810.0 * p.1).collect();
+        let path = temp_png("snapshot");
+        pressure_snapshot(&path, "still water", &positions, &values, 0.05, "p [Pa]")
+            .expect("snapshot written");
+        assert_eq!(png_size(&path), (WIDTH, HEIGHT));
+        std::fs::remove_file(&path).ok();
+        let err = pressure_snapshot(&path, "t", &positions, &values[1..], 0.05, "p")
+            .expect_err("length mismatch");
+        assert!(matches!(err, PlotError::NoData { .. }));
+    }
+
+    #[test]
+    fn colour_scale_ends_and_clamps() {
+        assert_eq!(scale_colour(0.0), RGBColor(26, 26, 140));
+        assert_eq!(scale_colour(1.0), RGBColor(179, 13, 13));
+        assert_eq!(scale_colour(-3.0), scale_colour(0.0));
+        assert_eq!(scale_colour(f64::NAN), scale_colour(0.0));
+        assert_ne!(scale_colour(0.5), scale_colour(0.0));
     }
 }
