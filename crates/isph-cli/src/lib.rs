@@ -6,3 +6,4 @@ pub mod check;
 pub mod output;
 pub mod reference;
 pub mod run;
+pub mod validate;

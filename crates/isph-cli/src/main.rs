@@ -38,6 +38,25 @@ enum Command {
         /// Case file (TOML).
         case: PathBuf,
     },
+    /// Run the validation cases against their reference data and report a table of metrics.
+    ///
+    /// Cases: hydrostatic_tank, martin_moyce_1952, buchner_2002, lobovsky_2014 (default: all).
+    /// Each writes its run outputs, plots and metrics.csv into <out>/<name>/, and the table
+    /// goes to <out>/summary.md. The exit status is 0 even when a metric fails (it is a report).
+    Validate {
+        /// Cases to run (default: all; with --ablation: hydrostatic_tank, buchner_2002).
+        names: Vec<String>,
+        /// Output folder.
+        #[arg(long, default_value = "out/validate")]
+        out: PathBuf,
+        /// Coarse resolutions (minutes in total) instead of the full ones.
+        #[arg(long)]
+        quick: bool,
+        /// Run the stabilisation ablation instead and write its tables to docs/validation.md
+        /// (with --quick: to <out>/validation.md, so a smoke test never replaces the measured file).
+        #[arg(long)]
+        ablation: bool,
+    },
 }
 
 fn load(path: Option<&Path>) -> Result<LoadedCase> {
@@ -49,6 +68,22 @@ fn load(path: Option<&Path>) -> Result<LoadedCase> {
             "dam_break_2d",
         )?,
     })
+}
+
+fn run_validate(names: &[String], out: PathBuf, quick: bool, ablation: bool) -> Result<()> {
+    use isph_cli::validate::{self, cases::CaseId};
+    if ablation {
+        let ids = validate::parse_names(names, &[CaseId::HydrostaticTank, CaseId::Buchner2002])?;
+        let doc = if quick {
+            out.join("validation.md")
+        } else {
+            PathBuf::from("docs/validation.md")
+        };
+        validate::ablation::ablation(&ids, quick, &out, &doc)
+    } else {
+        let ids = validate::parse_names(names, &CaseId::ALL)?;
+        validate::validate(&ids, &validate::Options { out, quick }).map(|_| ())
+    }
 }
 
 fn main() -> ExitCode {
@@ -78,6 +113,12 @@ fn execute(cli: Cli) -> Result<()> {
         quiet: false,
     });
     match command {
+        Command::Validate {
+            names,
+            out,
+            quick,
+            ablation,
+        } => run_validate(&names, out, quick, ablation)?,
         Command::Check { case } => {
             let loaded = load(Some(&case))?;
             print!("{}", isph_cli::check::summary(&loaded));
