@@ -339,10 +339,13 @@ fn estimated_bytes(n: usize, support_particles: Real) -> Real {
     n as Real * (per_particle + pairs * per_pair + 10.0 * 8.0)
 }
 
+/// A range check `(field, value, lo, hi)` that names the field and its line on failure.
+type RangeCheck<'a> = &'a dyn Fn(&str, Real, Real, Real) -> Result<(), CaseError>;
+
 /// Ranges of the shifting coefficients (docs/theory.md §7.4).
 fn check_shifting(
     shifting: Shifting,
-    in_range: &dyn Fn(&str, Real, Real, Real) -> Result<(), CaseError>,
+    in_range: RangeCheck<'_>,
     fail: &dyn Fn(&str, String) -> CaseError,
 ) -> Result<(), CaseError> {
     let (name, diffusion, r, n, max_shift) = match shifting {

@@ -244,6 +244,27 @@ fn bad_case_files_are_rejected_with_file_line_and_field() {
     assert!(missing.contains("bad.toml:"), "{missing}");
     let ratio = bad(|t| t.replace("smoothing_ratio = 1.2", "smoothing_ratio = 3.0"));
     assert!(ratio.contains("[1, 2]"), "{ratio}");
+    let shift = bad(|t| {
+        t.replace(
+            "[particles]",
+            "[method]\nshifting = { khayyer2017_ops = { max_shift = 0.9 } }\n\n[particles]",
+        )
+    });
+    assert!(
+        shift.contains("field `method.shifting.khayyer2017_ops.max_shift`")
+            && shift.contains("[0, 0.5]"),
+        "{shift}"
+    );
+    let sensor = bad(|t| {
+        t.replace(
+            "position = [0.0, 0.005715]",
+            "position = [0.01, 0.005715]\nsensor_size = 0.01",
+        )
+    });
+    assert!(
+        sensor.contains("field `probes.pressure.0.sensor_size`") && sensor.contains("wall sensor"),
+        "{sensor}"
+    );
 }
 
 #[test]
