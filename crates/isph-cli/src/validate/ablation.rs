@@ -56,9 +56,9 @@ pub fn components() -> Vec<Config> {
     vec![
         config("none", "none", plain()),
         config(
-            "mixed source α = 0.05 only",
+            "mixed source α = 0.1 only",
             "mixed_only",
-            with(&|m| m.source = Some(Source::Mixed { alpha: 0.05 })),
+            with(&|m| m.source = Some(Source::Mixed { alpha: 0.1 })),
         ),
         config(
             "corrected gradient only",
@@ -88,7 +88,7 @@ pub fn components() -> Vec<Config> {
 /// The α sweep on the hybrid preset: α = 0 is the divergence-free source, α = 1 the
 /// density-invariant one.
 pub fn alpha_sweep() -> Vec<Config> {
-    [0.0, 0.01, 0.05, 0.1, 0.5, 1.0]
+    [0.0, 0.01, 0.05, 0.1, 0.2, 0.5, 1.0]
         .into_iter()
         .map(|alpha: Real| {
             let source = if alpha == 0.0 {
@@ -282,7 +282,7 @@ const DEFINITIONS: &str = "## Definitions
 
 - **Configurations.** `none` is `stabilization = \"none\"`: density-invariant source, standard
   SPH gradient, no shifting, no collision model. Each \"… only\" row adds one component of the
-  hybrid preset to `none`: the mixed source with α = 0.05, the Ma (2008) corrected gradient,
+  hybrid preset to `none`: the mixed source with α = 0.1, the Ma (2008) corrected gradient,
   Lind et al. (2012) shifting, Khayyer et al. (2017) OPS shifting, or the pair-collision model.
   `hybrid` is the default preset; `hybrid with OPS` replaces its Lind shifting by OPS. The α
   sweep sets only the source on the hybrid preset (α = 0: divergence-free; α = 1:
@@ -416,7 +416,7 @@ mod tests {
         }
         let sweep = alpha_sweep();
         assert_eq!(sweep[0].method.source(), Source::DivergenceFree);
-        assert_eq!(sweep[5].method.source(), Source::DensityInvariant);
+        assert_eq!(sweep[6].method.source(), Source::DensityInvariant);
         assert_eq!(sweep[2].method.source().alpha(), 0.05);
     }
 }

@@ -20,8 +20,10 @@ pub enum Source {
 }
 
 impl Default for Source {
+    /// Mixed with `α = 0.1` (docs/theory.md §10: still water stays at rest for 60 s, where
+    /// α = 0.05 lets a surface mode grow; α ≥ 0.2 doubles the impact-pressure noise).
     fn default() -> Self {
-        Source::Mixed { alpha: 0.05 }
+        Source::Mixed { alpha: 0.1 }
     }
 }
 
