@@ -128,8 +128,8 @@ pub struct TimeSpec {
     pub force: Real,
     /// Largest time step Δt_max [s]. Default 1e-3.
     pub dt_max: Real,
-    /// Velocity scale u_ref [m s⁻¹] bounding u_max from below. Default √(g H) with H the height of
-    /// the tallest fluid region.
+    /// Velocity scale u_ref [m s⁻¹] bounding u_max from below. Default 2 √(g H) with H the height
+    /// of the tallest fluid region.
     pub velocity_scale: Option<Real>,
 }
 
@@ -592,7 +592,7 @@ impl Case {
                 dt_max: t.dt_max,
                 velocity_scale: t
                     .velocity_scale
-                    .unwrap_or_else(|| (gravity.norm() * self.depth_scale()).sqrt()),
+                    .unwrap_or_else(|| self.default_velocity_scale()),
             },
             reorder_interval: self.method.reorder_interval,
             spill_height: tank.max[D - 1],
@@ -641,6 +641,15 @@ impl Case {
         }
     }
 
+    /// The default velocity scale `u_ref = 2 √(g H)` [m/s], H the tallest fluid region: the
+    /// speed of a dam-break front (Ritter), so that water at rest steps with the Δt a flow of
+    /// that depth would take. With `√(g H)` still water at Δx = 0.02 m, H = 0.5 m (a CFL number
+    /// of 0.09 on `√(g H)`) grew a surface mode from t ≈ 5 s and blew up at t ≈ 21 s; with the
+    /// step halved it stayed at rest (docs/theory.md §10).
+    pub fn default_velocity_scale(&self) -> Real {
+        2.0 * (norm(&self.fluid.gravity) * self.depth_scale()).sqrt()
+    }
+
     /// The case with every default written out, as TOML (`case.resolved.toml`).
     pub fn resolved_toml(&self) -> String {
         let mut full = self.clone();
@@ -652,7 +661,7 @@ impl Case {
         full.time.velocity_scale = Some(
             self.time
                 .velocity_scale
-                .unwrap_or_else(|| (norm(&self.fluid.gravity) * self.depth_scale()).sqrt()),
+                .unwrap_or_else(|| self.default_velocity_scale()),
         );
         for f in &mut full.probes.front {
             f.max_height = Some(f.max_height.unwrap_or_else(|| self.default_front_height()));

@@ -164,8 +164,9 @@ pub enum StepError {
     },
 }
 
-/// Fastest particle speed, as a multiple of the velocity scale `u_ref = √(g H)`, that a step
-/// accepts: free-surface flows stay below a few `u_ref` (a dam-break front runs at `2 u_ref`),
+/// Fastest particle speed, as a multiple of the velocity scale `u_ref` (`2 √(g H)` by default),
+/// that a step accepts: free-surface flows stay below a few `u_ref` (a dam-break front runs at
+/// about `u_ref`),
 /// so a speed this high means the flow has blown up, and the Δt it would force (below
 /// `10⁻³` of the start-up step) would stall the run instead of stopping it.
 pub const BLOW_UP_SPEED_RATIO: Real = 50.0;

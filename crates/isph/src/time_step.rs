@@ -14,8 +14,9 @@ pub struct TimeStepParams {
     pub force: Real,
     /// Upper bound `Δt_max` [s].
     pub dt_max: Real,
-    /// Velocity scale `u_ref` [m s⁻¹] that bounds `u_max` from below, `√(g H_ref)` for a case
-    /// with depth scale `H_ref`, so that a still start does not take huge steps.
+    /// Velocity scale `u_ref` [m s⁻¹] that bounds `u_max` from below, `2 √(g H_ref)` (the CLI
+    /// default) for a case with depth scale `H_ref`, so that water at rest does not take huge
+    /// steps.
     pub velocity_scale: Real,
 }
 
