@@ -177,7 +177,7 @@ pub struct MethodSpec {
     /// Stabilization preset: `"hybrid"` (default) or `"none"` (plain Shao & Lo 2003). It sets
     /// `source`, `gradient`, `shifting` and `collision` where the case leaves them out.
     pub stabilization: Stabilization,
-    /// PPE source: `"divergence_free"`, `"density_invariant"` or `{ mixed = { alpha = 0.1 } }`
+    /// PPE source: `"divergence_free"`, `"density_invariant"` or `{ mixed = { alpha = 0.05 } }`
     /// (hybrid preset).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub source: Option<Source>,

@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Stabilization {
-    /// The hybrid scheme (default): mixed source `α = 0.1` (Zhang et al. 2018), Ma (2008)
+    /// The hybrid scheme (default): mixed source `α = 0.05` (Zhang et al. 2018), Ma (2008)
     /// corrected gradient, free-surface-aware Lind et al. (2012) shifting with the
     /// velocity-scaled coefficient of Skillen et al. (2013), and the pair-collision model
     /// (Lee et al. 2011).
@@ -89,7 +89,7 @@ mod tests {
             Method::preset(Stabilization::Hybrid),
             Method::preset(Stabilization::None),
         );
-        assert_eq!(h.source, Source::Mixed { alpha: 0.1 });
+        assert_eq!(h.source, Source::Mixed { alpha: 0.05 });
         assert_eq!(n.source, Source::DensityInvariant);
         assert_ne!(h.gradient, n.gradient);
         assert_eq!(n.shifting, Shifting::None);

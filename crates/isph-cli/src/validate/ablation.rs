@@ -56,9 +56,9 @@ pub fn components() -> Vec<Config> {
     vec![
         config("none", "none", plain()),
         config(
-            "mixed source α = 0.1 only",
+            "mixed source α = 0.05 only",
             "mixed_only",
-            with(&|m| m.source = Some(Source::Mixed { alpha: 0.1 })),
+            with(&|m| m.source = Some(Source::Mixed { alpha: 0.05 })),
         ),
         config(
             "corrected gradient only",
@@ -282,7 +282,7 @@ const DEFINITIONS: &str = "## Definitions
 
 - **Configurations.** `none` is `stabilization = \"none\"`: density-invariant source, standard
   SPH gradient, no shifting, no collision model. Each \"… only\" row adds one component of the
-  hybrid preset to `none`: the mixed source with α = 0.1, the Ma (2008) corrected gradient,
+  hybrid preset to `none`: the mixed source with α = 0.05, the Ma (2008) corrected gradient,
   Lind et al. (2012) shifting, Khayyer et al. (2017) OPS shifting, or the pair-collision model.
   `hybrid` is the default preset; `hybrid with OPS` replaces its Lind shifting by OPS. The α
   sweep sets only the source on the hybrid preset (α = 0: divergence-free; α = 1:

@@ -20,10 +20,9 @@ pub enum Source {
 }
 
 impl Default for Source {
-    /// Mixed with `α = 0.1` (docs/theory.md §10: still water stays at rest for 60 s, where
-    /// α = 0.05 lets a surface mode grow; α ≥ 0.2 doubles the impact-pressure noise).
+    /// Mixed with `α = 0.05` (method.md; docs/theory.md §10 for the α measurements).
     fn default() -> Self {
-        Source::Mixed { alpha: 0.1 }
+        Source::Mixed { alpha: 0.05 }
     }
 }
 
