@@ -56,7 +56,7 @@ fn noise(x: &[Real], window: usize) -> Real {
 /// Still water with the default (hybrid) settings for 60 s of physical time (issue 3 §5):
 /// the particle distribution stays regular and the pressure noise does not grow.
 #[test]
-#[ignore = "60 s of physical time: about 20 minutes on 2 cores"]
+#[ignore = "60 s of physical time: about 10 minutes on 2 cores"]
 fn still_water_stays_regular_for_sixty_seconds() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../cases/hydrostatic_tank_2d.toml");
     let mut loaded = case::load(&path).unwrap_or_else(|e| panic!("{e}"));
