@@ -370,3 +370,27 @@ fn probes_read_hydrostatic_pressure_and_the_surface() {
         "mid-depth pressure {mid} vs {expected}"
     );
 }
+
+/// A case's own `source`, `gradient`, `shifting` or `collision` overrides its preset; the others
+/// come from the preset.
+#[test]
+fn individual_method_keys_override_the_preset() {
+    let text = std::fs::read_to_string(case_path("dam_break_2d.toml"))
+        .unwrap()
+        .replace(
+            "[particles]",
+            "[method]\nstabilization = \"none\"\ngradient = \"corrected_ma2008\"\n\n[particles]",
+        );
+    let loaded = case::parse(&text, Path::new("preset.toml"), "preset").unwrap();
+    let method = loaded.case.resolve::<2>().params.method;
+    use isph::operators::Gradient;
+    use isph::pressure::source::Source;
+    use isph::shifting::Shifting;
+    assert_eq!(method.gradient, Gradient::CorrectedMa2008, "overridden");
+    assert_eq!(method.source, Source::DensityInvariant, "from the preset");
+    assert_eq!(method.shifting, Shifting::None, "from the preset");
+    assert_eq!(method.collision, isph::boundary::Collision::None);
+    let hybrid = load("dam_break_2d.toml").case.resolve::<2>().params.method;
+    assert_eq!(hybrid.shifting, Shifting::LIND2012_DEFAULT);
+    assert_eq!(hybrid.source, Source::Mixed { alpha: 0.05 });
+}
