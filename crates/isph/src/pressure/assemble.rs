@@ -6,7 +6,7 @@
 //! |---|---|
 //! | interior fluid | `Σ_j a_ij (P_i − P_j) = −b_i` (Shao–Lo Laplacian, eq. 3.4) |
 //! | free-surface fluid, dry wall | `P_i = 0` |
-//! | wet wall, `NeumannGradient` | `−n·M⁻¹ Σ_{j∈F∪W} B_wj (P_j − P_w) = −ρ0 (n·g − n·U̇)` |
+//! | wet wall, `NeumannGradient` | `−n·M⁻¹ Σ_{j∈F∪W_wet} B_wj (P_j − P_w) = −ρ0 (n·g − n·U̇)` |
 //! | wet wall, `LaplacianRow` | as an interior fluid row, with its own source `b_w` |
 //! | dummy | `P_d − P_w(d) = ρ0 (g − U̇)·(r_d − r_w(d))` |
 //!
@@ -79,6 +79,9 @@ pub struct AssemblyParams<const D: usize> {
 pub struct Assembly {
     /// What each row imposes.
     pub kinds: Vec<RowKind>,
+    /// Whether each particle carries a pressure a Neumann wall row may use: fluid, and wall
+    /// particles with a fluid neighbour (see [`wet_particles`]).
+    pub wet: Vec<bool>,
     lengths: Vec<usize>,
     /// The assembled (row-scaled) matrix.
     pub matrix: Csr,
@@ -104,9 +107,18 @@ impl Assembly {
     ) {
         let n = particles.len();
         let fluid = particles.fluid();
+        self.wet.resize(n, false);
+        self.wet.par_iter_mut().enumerate().for_each(|(i, wet)| {
+            *wet = match particles.kind(i) {
+                ParticleKind::Fluid => true,
+                ParticleKind::Dummy => false,
+                ParticleKind::Wall => has_fluid_neighbour(list, particles, i),
+            };
+        });
+        let wet = &self.wet;
         self.kinds.resize(n, RowKind::Dirichlet);
         self.kinds.par_iter_mut().enumerate().for_each(|(i, kind)| {
-            *kind = row_kind(params, list, particles, i);
+            *kind = row_kind(params, list, particles, wet, i);
         });
         self.lengths.resize(n, 0);
         let kinds = &self.kinds;
@@ -168,7 +180,7 @@ impl Assembly {
                     *rhs = -b[i];
                 }
                 RowKind::Neumann => {
-                    let include = |j: usize| particles.kind(j) != ParticleKind::Dummy;
+                    let include = |j: usize| wet[j];
                     let minv = moment_inverse(js, geo, include, params.correction)
                         .expect("row_kind checked the moment matrix");
                     let n_w = particles.normal[i];
@@ -207,15 +219,31 @@ impl Assembly {
     }
 }
 
-/// Decides what row `i` imposes (see the module table).
+/// Whether particle `i` has a fluid neighbour inside the kernel support.
+fn has_fluid_neighbour<const D: usize>(
+    list: &NeighborList<D>,
+    particles: &Particles<D>,
+    i: usize,
+) -> bool {
+    let fluid = particles.fluid();
+    let (js, geo) = list.row(i);
+    js.iter()
+        .zip(geo)
+        .any(|(&j, g)| g.w > 0.0 && fluid.contains(&(j as usize)))
+}
+
+/// Decides what row `i` imposes (see the module table). A Neumann wall row uses only the
+/// `wet` particles (fluid, and walls with a fluid neighbour): a dry wall's `P = 0` is no
+/// pressure of the fluid, and next to a buried wall (the floor under a paddle) it would pull
+/// the wall pressure towards zero.
 fn row_kind<const D: usize>(
     params: &AssemblyParams<D>,
     list: &NeighborList<D>,
     particles: &Particles<D>,
+    wet: &[bool],
     i: usize,
 ) -> RowKind {
     let (js, geo) = list.row(i);
-    let fluid = particles.fluid();
     match particles.kind(i) {
         ParticleKind::Dummy => RowKind::Dummy,
         ParticleKind::Fluid => {
@@ -226,11 +254,7 @@ fn row_kind<const D: usize>(
             }
         }
         ParticleKind::Wall => {
-            let wet = js
-                .iter()
-                .zip(geo)
-                .any(|(&j, g)| g.w > 0.0 && fluid.contains(&(j as usize)));
-            if !wet {
+            if !wet[i] {
                 return RowKind::Dirichlet;
             }
             if particles.free_surface[i] {
@@ -240,7 +264,7 @@ fn row_kind<const D: usize>(
                 WallCondition::LaplacianRow => RowKind::Laplacian,
                 WallCondition::Extrapolation => RowKind::Extrapolation,
                 WallCondition::NeumannGradient => {
-                    let include = |j: usize| particles.kind(j) != ParticleKind::Dummy;
+                    let include = |j: usize| wet[j];
                     let Some(minv) = moment_inverse(js, geo, include, params.correction) else {
                         return RowKind::Extrapolation;
                     };
