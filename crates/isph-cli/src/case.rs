@@ -11,10 +11,13 @@ use isph::pressure::source::Source;
 use isph::probes::Probe;
 use isph::setup::{Aabb, FluidBlock, Geometry};
 use isph::shifting::Shifting;
-use isph::simulation::{FailurePolicy, Method, OperatorDensity, Params};
+use isph::simulation::{FailurePolicy, Method, OperatorDensity, Params, Simulation};
 use isph::stabilization::Stabilization;
 use isph::time_step::TimeStepParams;
 use isph::turbulence::Turbulence;
+use crate::structures::{
+    BodySetup, DampingSpec, StructureSpec, TankMotionSpec, WavemakerSpec,
+};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -55,6 +58,21 @@ pub struct Case {
     /// Probes.
     #[serde(default)]
     pub probes: ProbeSpecs,
+    /// A wavemaker paddle in place of the tank's min-x wall.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wavemaker: Option<WavemakerSpec>,
+    /// A prescribed motion of the whole tank (sloshing).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tank_motion: Option<TankMotionSpec>,
+    /// Structures (fixed, prescribed or floating).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub structure: Vec<StructureSpec>,
+    /// A damping zone for wave absorption.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damping: Option<DampingSpec>,
+    /// Folder of the case file: motion tables are read relative to it (not a case key).
+    #[serde(skip)]
+    pub base_dir: PathBuf,
 }
 
 /// `[fluid]`: fluid properties and gravity.
@@ -420,7 +438,7 @@ pub fn load(path: &Path) -> Result<LoadedCase, CaseError> {
 
 /// Parses and checks case text; `file` is used in messages only.
 pub fn parse(text: &str, file: &Path, name: &str) -> Result<LoadedCase, CaseError> {
-    let case: Case = toml::from_str(text).map_err(|e| {
+    let mut case: Case = toml::from_str(text).map_err(|e| {
         let (line, column) = e
             .span()
             .map(|s| line_column(text, s.start))
@@ -432,6 +450,7 @@ pub fn parse(text: &str, file: &Path, name: &str) -> Result<LoadedCase, CaseErro
             message: e.message().trim().to_string(),
         }
     })?;
+    case.base_dir = file.parent().map(Path::to_path_buf).unwrap_or_default();
     let loaded = LoadedCase {
         case,
         file: file.to_path_buf(),
@@ -498,6 +517,8 @@ pub struct Resolved<const D: usize> {
     pub probes: Vec<(String, Probe<D>)>,
     /// Output interval [s].
     pub output_interval: Real,
+    /// Rigid bodies (tank, paddle, structures) and the damping zone.
+    pub flume: BodySetup,
 }
 
 /// A `D`-vector from a checked case slice (lengths were validated).
@@ -526,8 +547,10 @@ impl Case {
         self.tank.min[self.dimension - 1] + 0.1 * self.depth_scale()
     }
 
-    /// Translates the checked case into library types.
-    pub fn resolve<const D: usize>(&self) -> Resolved<D> {
+    /// Translates the checked case into library types. Fails only if a motion table cannot be
+    /// read (the message names the table file, line and column).
+    pub fn resolve<const D: usize>(&self) -> Result<Resolved<D>, String> {
+        let flume = crate::structures::resolve(self, &self.base_dir.join("case.toml"))?;
         let dx = self.particles.spacing;
         let h = self.particles.smoothing_ratio * dx;
         let tank = Aabb {
@@ -553,6 +576,8 @@ impl Case {
                         .map_or(Vector::<D>::zeros(), vector::<D>),
                 })
                 .collect(),
+            paddle: flume.paddle,
+            solids: flume.solids.clone(),
         };
         let extent = tank.max - tank.min;
         let mut domain = Aabb {
@@ -560,6 +585,9 @@ impl Case {
             max: tank.max + Vector::<D>::repeat(4.0 * h),
         };
         domain.max[D - 1] = tank.max[D - 1] + extent[D - 1].max(extent.max());
+        domain.min[0] -= flume.back_travel;
+        domain.min -= Vector::<D>::repeat(flume.tank_excursion);
+        domain.max += Vector::<D>::repeat(flume.tank_excursion);
         let t = &self.time;
         let params = Params {
             rest_density: self.fluid.density,
@@ -596,6 +624,7 @@ impl Case {
             },
             reorder_interval: self.method.reorder_interval,
             spill_height: tank.max[D - 1],
+            damping: flume.damping,
             domain,
         };
         let mut probes = Vec::new();
@@ -633,12 +662,22 @@ impl Case {
                 },
             ));
         }
-        Resolved {
+        Ok(Resolved {
             geometry,
             params,
             probes,
             output_interval: self.output_interval(),
-        }
+            flume,
+        })
+    }
+
+    /// The 2D simulation of this case at `t = 0`, with its rigid bodies, and the resolved case.
+    pub fn simulation(&self) -> Result<(Simulation<2>, Resolved<2>), String> {
+        let resolved = self.resolve::<2>()?;
+        let particles = isph::setup::build(&resolved.geometry, self.fluid.density);
+        let sim = Simulation::new(resolved.params, particles)
+            .with_bodies(resolved.flume.bodies.clone());
+        Ok((sim, resolved))
     }
 
     /// The default velocity scale `u_ref = 2 √(g H)` [m/s], H the tallest fluid region: the
@@ -678,6 +717,7 @@ impl Case {
     }
 }
 
-fn norm(v: &[Real]) -> Real {
+/// Euclidean norm of a case vector.
+pub fn norm(v: &[Real]) -> Real {
     v.iter().map(|x| x * x).sum::<Real>().sqrt()
 }

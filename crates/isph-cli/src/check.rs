@@ -242,6 +242,15 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
         }
         names.push((&p.name, format!("{field}.name")));
     }
+    crate::structures::validate(c, &fail)?;
+    if let Err(message) = crate::structures::resolve(c, &c.base_dir.join("case.toml")) {
+        let field = if c.wavemaker.is_some() && message.contains(".csv") {
+            "wavemaker.motion.table.file"
+        } else {
+            "structure"
+        };
+        return Err(fail(field, message));
+    }
     for (k, (name, field)) in names.iter().enumerate() {
         let ok = !name.is_empty()
             && *name != "time"
@@ -261,8 +270,11 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
 /// What `isph check` prints: particle counts by kind, kernel support, initial Δt, memory.
 pub fn summary(loaded: &LoadedCase) -> String {
     let c = &loaded.case;
-    let resolved = c.resolve::<2>();
-    let particles = isph::setup::build(&resolved.geometry, c.fluid.density);
+    let (sim, resolved) = match c.simulation() {
+        Ok(built) => built,
+        Err(e) => return format!("case {}: {e}\n", loaded.name),
+    };
+    let particles = &sim.particles;
     let p = &resolved.params;
     let h = p.smoothing_length;
     let support_particles = std::f64::consts::PI * (2.0 * h / p.spacing).powi(2);

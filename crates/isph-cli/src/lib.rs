@@ -3,7 +3,9 @@
 
 pub mod case;
 pub mod check;
+pub mod motion_table;
 pub mod output;
 pub mod reference;
 pub mod run;
+pub mod structures;
 pub mod validate;

@@ -50,6 +50,10 @@ pub struct RunSummary {
     pub probe_names: Vec<String>,
     /// Probe rows: output time [s] and one value per probe.
     pub probe_rows: Vec<(Real, Vec<Real>)>,
+    /// Column names of `bodies.csv` after `time` (empty when nothing moves or carries a load).
+    pub body_columns: Vec<String>,
+    /// Rows of `bodies.csv`: output time [s] and one value per column.
+    pub body_rows: Vec<(Real, Vec<Real>)>,
 }
 
 impl RunSummary {
@@ -58,6 +62,39 @@ impl RunSummary {
         let k = self.probe_names.iter().position(|n| n == name)?;
         Some(self.probe_rows.iter().map(|(t, v)| (*t, v[k])).collect())
     }
+
+    /// The time series of one `bodies.csv` column (`box_fz`, `paddle_x`, …).
+    pub fn body_series(&self, column: &str) -> Option<Vec<(Real, Real)>> {
+        let k = self.body_columns.iter().position(|n| n == column)?;
+        Some(self.body_rows.iter().map(|(t, v)| (*t, v[k])).collect())
+    }
+}
+
+/// The bodies written to `bodies.csv`: every body except a fixed tank.
+fn reported_bodies(sim: &Simulation<2>) -> Vec<usize> {
+    (0..sim.bodies.list.len())
+        .filter(|&k| k > 0 || !matches!(sim.bodies.list[0].motion, isph::bodies::Motion::Fixed))
+        .collect()
+}
+
+/// `bodies.csv` columns of one body: reference-point position [m], angle [rad], velocity
+/// [m/s], angular velocity [rad/s], force [N/m] and moment [N m/m] (README, "Bodies and loads").
+const BODY_FIELDS: [&str; 9] = ["x", "z", "angle", "u", "w", "omega", "fx", "fz", "moment"];
+
+fn body_values(sim: &Simulation<2>, k: usize) -> [Real; 9] {
+    let b = &sim.bodies.list[k];
+    let (s, r) = (&b.state, b.reference_point());
+    [
+        r[0],
+        r[1],
+        s.angle,
+        s.velocity[0],
+        s.velocity[1],
+        s.angular_velocity,
+        b.load.force[0],
+        b.load.force[1],
+        b.load.moment,
+    ]
 }
 
 struct Outputs {
@@ -65,6 +102,7 @@ struct Outputs {
     pvd: Option<PvdCollection>,
     probes: BufWriter<File>,
     diagnostics: BufWriter<File>,
+    bodies: Option<(BufWriter<File>, Vec<usize>)>,
     frame: usize,
     with_boundary: bool,
 }
@@ -76,7 +114,13 @@ fn create(path: &Path) -> Result<BufWriter<File>> {
 }
 
 impl Outputs {
-    fn open(loaded: &LoadedCase, dir: &Path, probe_names: &[String]) -> Result<Self> {
+    fn open(
+        loaded: &LoadedCase,
+        dir: &Path,
+        probe_names: &[String],
+        sim: &Simulation<2>,
+        summary: &mut RunSummary,
+    ) -> Result<Self> {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("cannot create the output folder {}", dir.display()))?;
         std::fs::write(dir.join("case.resolved.toml"), loaded.case.resolved_toml()).with_context(
@@ -91,8 +135,24 @@ impl Outputs {
         let mut diagnostics = create(&dir.join("diagnostics.csv"))?;
         writeln!(
             diagnostics,
-            "time,dt,dt_limit,ppe_iterations,ppe_residual,ppe_converged,kinetic_energy,potential_energy,max_speed,min_pressure,max_pressure,n_particles,n_free_surface,n_gradient_fallbacks,n_wall_corrections,n_collisions,max_shift,max_divergence,max_density_error,n_removed"
+            "time,dt,dt_limit,ppe_iterations,ppe_residual,ppe_converged,kinetic_energy,potential_energy,max_speed,min_pressure,max_pressure,n_particles,n_free_surface,n_gradient_fallbacks,n_wall_corrections,n_collisions,max_shift,max_divergence,max_density_error,n_removed,coupling_iterations,coupling_converged"
         )?;
+        let reported = reported_bodies(sim);
+        let bodies = if reported.is_empty() {
+            None
+        } else {
+            let mut w = create(&dir.join("bodies.csv"))?;
+            write!(w, "time")?;
+            for &k in &reported {
+                for f in BODY_FIELDS {
+                    let column = format!("{}_{f}", sim.bodies.list[k].name);
+                    write!(w, ",{column}")?;
+                    summary.body_columns.push(column);
+                }
+            }
+            writeln!(w)?;
+            Some((w, reported))
+        };
         Ok(Self {
             dir: dir.to_path_buf(),
             pvd: loaded
@@ -102,6 +162,7 @@ impl Outputs {
                 .then(|| PvdCollection::new(dir.join("particles.pvd"))),
             probes,
             diagnostics,
+            bodies,
             frame: 0,
             with_boundary: loaded.case.output.vtk_boundary,
         })
@@ -121,6 +182,19 @@ impl Outputs {
         writeln!(self.probes)?;
         self.probes.flush()?;
         summary.probe_rows.push((sim.time, values));
+        if let Some((w, reported)) = &mut self.bodies {
+            let mut row = Vec::new();
+            write!(w, "{}", sim.time)?;
+            for &k in reported.iter() {
+                for v in body_values(sim, k) {
+                    write!(w, ",{v}")?;
+                    row.push(v);
+                }
+            }
+            writeln!(w)?;
+            w.flush()?;
+            summary.body_rows.push((sim.time, row));
+        }
         if self.pvd.is_some() {
             let name = format!("particles_{:05}.vtu", self.frame);
             self.write_vtk(sim, &name)?;
@@ -203,7 +277,7 @@ impl Outputs {
             });
         writeln!(
             self.diagnostics,
-            "{},{:e},{:?},{},{:e},{},{:e},{:e},{:e},{:e},{:e},{},{},{},{},{},{:e},{:e},{:e},{}",
+            "{},{:e},{:?},{},{:e},{},{:e},{:e},{:e},{:e},{:e},{},{},{},{},{},{:e},{:e},{:e},{},{},{}",
             sim.time,
             r.dt,
             r.dt_limit,
@@ -223,7 +297,9 @@ impl Outputs {
             r.max_shift,
             r.max_divergence,
             r.max_density_error,
-            r.n_removed
+            r.n_removed,
+            r.coupling_iterations,
+            r.coupling_converged
         )?;
         Ok(())
     }
@@ -302,9 +378,9 @@ impl Reporter {
 /// `failed.vtu`, and the error says what happened and where the files are.
 pub fn run(loaded: &LoadedCase, options: &RunOptions) -> Result<RunSummary> {
     let case = &loaded.case;
-    let resolved = case.resolve::<2>();
-    let particles = isph::setup::build(&resolved.geometry, case.fluid.density);
-    let mut sim = Simulation::new(resolved.params, particles);
+    let (mut sim, resolved) = case
+        .simulation()
+        .map_err(|e| anyhow::anyhow!("{}: {e}", loaded.file.display()))?;
     let probe_names: Vec<String> = resolved.probes.iter().map(|(n, _)| n.clone()).collect();
     let mut summary = RunSummary {
         steps: 0,
@@ -314,8 +390,10 @@ pub fn run(loaded: &LoadedCase, options: &RunOptions) -> Result<RunSummary> {
         unconverged_steps: 0,
         probe_names: probe_names.clone(),
         probe_rows: Vec::new(),
+        body_columns: Vec::new(),
+        body_rows: Vec::new(),
     };
-    let mut out = Outputs::open(loaded, &options.out_dir, &probe_names)?;
+    let mut out = Outputs::open(loaded, &options.out_dir, &probe_names, &sim, &mut summary)?;
     out.frame(&sim, &resolved.probes, &mut summary)?;
     let end = case.end_time;
     let interval = resolved.output_interval;

@@ -19,12 +19,7 @@ fn load(name: &str) -> LoadedCase {
 }
 
 fn simulation(loaded: &LoadedCase) -> (Simulation<2>, isph_cli::case::Resolved<2>) {
-    let resolved = loaded.case.resolve::<2>();
-    let particles = isph::setup::build(&resolved.geometry, loaded.case.fluid.density);
-    (
-        Simulation::new(resolved.params, particles),
-        loaded.case.resolve::<2>(),
-    )
+    loaded.case.simulation().unwrap()
 }
 
 fn temp_dir(tag: &str) -> PathBuf {
@@ -382,7 +377,7 @@ fn individual_method_keys_override_the_preset() {
             "[method]\nstabilization = \"none\"\ngradient = \"corrected_ma2008\"\n\n[particles]",
         );
     let loaded = case::parse(&text, Path::new("preset.toml"), "preset").unwrap();
-    let method = loaded.case.resolve::<2>().params.method;
+    let method = loaded.case.resolve::<2>().unwrap().params.method;
     use isph::operators::Gradient;
     use isph::pressure::source::Source;
     use isph::shifting::Shifting;
@@ -390,7 +385,12 @@ fn individual_method_keys_override_the_preset() {
     assert_eq!(method.source, Source::DensityInvariant, "from the preset");
     assert_eq!(method.shifting, Shifting::None, "from the preset");
     assert_eq!(method.collision, isph::boundary::Collision::None);
-    let hybrid = load("dam_break_2d.toml").case.resolve::<2>().params.method;
+    let hybrid = load("dam_break_2d.toml")
+        .case
+        .resolve::<2>()
+        .unwrap()
+        .params
+        .method;
     assert_eq!(hybrid.shifting, Shifting::LIND2012_DEFAULT);
     assert_eq!(hybrid.source, Source::Mixed { alpha: 0.05 });
 }

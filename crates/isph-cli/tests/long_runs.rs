@@ -61,9 +61,7 @@ fn still_water_stays_regular_for_sixty_seconds() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../cases/hydrostatic_tank_2d.toml");
     let mut loaded = case::load(&path).unwrap_or_else(|e| panic!("{e}"));
     loaded.case.particles.spacing = 0.02; // H/Δx = 25, 1250 fluid particles.
-    let resolved = loaded.case.resolve::<2>();
-    let particles = isph::setup::build(&resolved.geometry, loaded.case.fluid.density);
-    let mut sim = Simulation::new(resolved.params, particles);
+    let (mut sim, _) = loaded.case.simulation().unwrap();
     let scale = 1000.0 * 9.81 * 0.5;
     let bed = Probe::WallPressure {
         position: isph::math::Vector::<2>::new(0.5, 0.0),

@@ -26,6 +26,8 @@ fn main() {
             },
             velocity: Vector::<2>::zeros(),
         }],
+        paddle: None,
+        solids: Vec::new(),
     };
     let params = Params {
         rest_density: rho0,
@@ -49,6 +51,7 @@ fn main() {
         },
         reorder_interval: 50,
         spill_height: 1.0,
+        damping: None,
         domain: Aabb {
             min: Vector::<2>::new(-0.1, -0.1),
             max: Vector::<2>::new(width + 0.1, 2.0),

@@ -16,12 +16,16 @@
 //!         region: Aabb { min: Vector::<2>::new(0.0, 0.0), max: Vector::<2>::new(1.0, 0.5) },
 //!         velocity: Vector::<2>::zeros(),
 //!     }],
+//!     paddle: None,
+//!     solids: Vec::new(),
 //! };
 //! let particles = build(&geometry, 1000.0);
 //! assert_eq!(particles.fluid().len(), 20 * 10);
 //! ```
 #![warn(missing_docs)]
 
+pub mod absorption;
+pub mod bodies;
 pub mod boundary;
 pub mod free_surface;
 pub mod kernel;
@@ -33,7 +37,9 @@ pub mod pressure;
 pub mod probes;
 pub mod setup;
 pub mod shifting;
+pub mod solids;
 pub mod simulation;
 pub mod stabilization;
 pub mod time_step;
 pub mod turbulence;
+pub mod waves;

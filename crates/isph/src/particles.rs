@@ -60,6 +60,12 @@ pub struct Particles<const D: usize> {
     pub density: Vec<Real>,
     /// Free-surface flag (fluid only), set every step (method.md §7).
     pub free_surface: Vec<bool>,
+    /// Surface element `ΔA_w` of each wall particle [m^(D−1)]: the wall area it stands for, so
+    /// that `ΔA_w n_w` is its share of the surface (Δx on a flat face, √2 Δx at a lattice corner
+    /// in 2D). Indexed by wall particle (`walls()` range).
+    pub area: Vec<Real>,
+    /// Rigid body each boundary particle belongs to (0: the tank), indexed over `boundary()`.
+    pub body: Vec<u16>,
     n_wall: usize,
     n_dummy: usize,
 }
@@ -77,6 +83,10 @@ pub struct NewParticle<const D: usize> {
     pub normal: Vector<D>,
     /// Index (within the wall list passed to [`Particles::new`]) of the dummy's wall partner.
     pub wall_partner: u32,
+    /// Surface element of a wall particle [m^(D−1)] (0 for other kinds).
+    pub area: Real,
+    /// Rigid body of a boundary particle (0: the tank; ignored for fluid).
+    pub body: u16,
 }
 
 impl<const D: usize> Particles<D> {
@@ -110,6 +120,8 @@ impl<const D: usize> Particles<D> {
             pressure: vec![0.0; n],
             density: vec![0.0; n],
             free_surface: vec![false; n],
+            area: walls.iter().map(|w| w.area).collect(),
+            body: walls.iter().chain(dummies).map(|p| p.body).collect(),
             n_wall: walls.len(),
             n_dummy: dummies.len(),
         }

@@ -232,6 +232,8 @@ mod tests {
                 },
                 velocity: Vector::<2>::zeros(),
             }],
+            paddle: None,
+            solids: Vec::new(),
         };
         let params = Params {
             rest_density: 1000.0,
@@ -255,6 +257,7 @@ mod tests {
             },
             reorder_interval: 0,
             spill_height: 0.6,
+            damping: None,
             domain: Aabb {
                 min: Vector::<2>::new(-1.0, -1.0),
                 max: Vector::<2>::new(2.0, 2.0),

@@ -9,6 +9,7 @@
 
 use crate::math::{Real, Vector};
 use crate::particles::{NewParticle, ParticleKind, Particles};
+use crate::solids::{solid_particles, Lattice, Shape};
 
 /// An axis-aligned box `[min, max]` [m].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -35,7 +36,16 @@ pub struct FluidBlock<const D: usize> {
     pub velocity: Vector<D>,
 }
 
-/// Geometry of a case: particle spacing, an open-topped tank, fluid blocks.
+/// A solid structure inside the tank: its shape (2D) and the rigid body it belongs to.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SolidSpec {
+    /// Shape in the x–z plane [m].
+    pub shape: Shape,
+    /// Rigid body index (1, 2, …; 0 is the tank).
+    pub body: u16,
+}
+
+/// Geometry of a case: particle spacing, an open-topped tank, fluid blocks, structures.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Geometry<const D: usize> {
     /// Particle spacing `Δx` [m].
@@ -44,8 +54,24 @@ pub struct Geometry<const D: usize> {
     pub tank: Aabb<D>,
     /// Number of dummy layers behind the wall layer (at least `⌈2h/Δx⌉` for full support).
     pub dummy_layers: usize,
-    /// Fluid blocks (overlaps are filled once).
+    /// Fluid blocks (overlaps are filled once; cells inside a solid are left empty).
     pub fluid: Vec<FluidBlock<D>>,
+    /// The tank's first-axis min wall as a separate body (a piston or flap wavemaker), with
+    /// the floor extended behind it.
+    pub paddle: Option<PaddleSpec>,
+    /// Solid structures inside the tank (2D only).
+    pub solids: Vec<SolidSpec>,
+}
+
+/// The wavemaker paddle made of the tank's min-x wall.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PaddleSpec {
+    /// Rigid body index of the paddle.
+    pub body: u16,
+    /// How far the paddle face travels behind its rest position (x < tank.min) [m]: the floor
+    /// is extended by this plus its own dummy depth, so fluid that follows the paddle back
+    /// always has a floor under it.
+    pub back_travel: Real,
 }
 
 /// Number of lattice cells of `tank` along each axis (rounded to the nearest whole cell).
@@ -53,12 +79,86 @@ pub fn cells_per_axis<const D: usize>(tank: &Aabb<D>, spacing: Real) -> [i64; D]
     std::array::from_fn(|c| ((tank.max[c] - tank.min[c]) / spacing).round() as i64)
 }
 
+/// One boundary lattice cell of the tank: depth (1 = wall layer), normal, dummy partner cell,
+/// body.
+struct TankCell<const D: usize> {
+    depth: i64,
+    normal: Vector<D>,
+    partner: [i64; D],
+    body: u16,
+}
+
+/// Classifies lattice cell `k` of a tank with `n` interior cells per axis: `None` inside.
+///
+/// Depth is the number of rings outside the interior (the largest per-axis overshoot); the
+/// normal sums the inward unit normals of the faces the cell is outside of; a dummy's partner is
+/// the wall cell reached by clamping it onto the wall ring. With a paddle, the min-x wall above
+/// the floor belongs to the paddle body, and the floor cells behind it (x < tank.min) are floor:
+/// their depth, normal and partner ignore the first axis.
+fn classify<const D: usize>(
+    k: &[i64; D],
+    n: &[i64; D],
+    paddle: Option<&PaddleSpec>,
+) -> Option<TankCell<D>> {
+    let v = D - 1;
+    let under_paddle = paddle.is_some() && k[0] < 0 && k[v] < 0;
+    let counts = |c: usize| !(under_paddle && c == 0);
+    let over = |c: usize| {
+        if !counts(c) {
+            0
+        } else if k[c] < 0 {
+            -k[c]
+        } else if k[c] >= n[c] {
+            k[c] - n[c] + 1
+        } else {
+            0
+        }
+    };
+    let depth = (0..D).map(over).max().unwrap_or(0);
+    if depth == 0 {
+        return None;
+    }
+    let normal = Vector::<D>::from_fn(|c, _| {
+        if !counts(c) {
+            0.0
+        } else if k[c] < 0 {
+            1.0
+        } else if k[c] >= n[c] {
+            -1.0
+        } else {
+            0.0
+        }
+    });
+    let partner = std::array::from_fn(|c| if counts(c) { k[c].clamp(-1, n[c]) } else { k[c] });
+    let body = match paddle {
+        Some(p) if k[0] < 0 && k[v] >= 0 => p.body,
+        _ => 0,
+    };
+    Some(TankCell {
+        depth,
+        normal,
+        partner,
+        body,
+    })
+}
+
 /// Builds the particle store of a geometry with rest density `rho0` [kg m⁻³]
 /// (mass `ρ0 Δx^D` for every particle).
+///
+/// # Panics
+/// If the geometry has solids and `D ≠ 2` (structures are 2D shapes).
 pub fn build<const D: usize>(geometry: &Geometry<D>, rho0: Real) -> Particles<D> {
+    assert!(
+        D == 2 || geometry.solids.is_empty(),
+        "solid structures are 2D shapes"
+    );
     let dx = geometry.spacing;
+    let face_area = dx.powi(D as i32 - 1);
     let n = cells_per_axis(&geometry.tank, dx);
     let layers = 1 + geometry.dummy_layers as i64;
+    let extension = geometry
+        .paddle
+        .map_or(0, |p| (p.back_travel / dx).ceil() as i64 + layers);
     let centre = |k: &[i64; D]| {
         Vector::<D>::from_fn(|c, _| geometry.tank.min[c] + (k[c] as Real + 0.5) * dx)
     };
@@ -66,72 +166,106 @@ pub fn build<const D: usize>(geometry: &Geometry<D>, rho0: Real) -> Particles<D>
     let mut dummies = Vec::new();
     let mut wall_index = std::collections::HashMap::new();
     let mut pending_dummies = Vec::new();
-    for_each_index::<D>(
-        &std::array::from_fn(|_| -layers),
-        &std::array::from_fn(|c| if c == D - 1 { n[c] } else { n[c] + layers }),
-        |k| {
-            let depth = (0..D)
-                .map(|c| {
-                    if k[c] < 0 {
-                        -k[c]
-                    } else if k[c] >= n[c] {
-                        k[c] - n[c] + 1
-                    } else {
-                        0
-                    }
-                })
-                .max()
-                .unwrap_or(0);
-            if depth == 0 {
-                return;
-            }
-            let velocity = Vector::<D>::zeros();
-            if depth == 1 {
-                let normal = Vector::<D>::from_fn(|c, _| {
-                    if k[c] < 0 {
-                        1.0
-                    } else if k[c] >= n[c] {
-                        -1.0
-                    } else {
-                        0.0
-                    }
-                })
-                .normalize();
-                wall_index.insert(*k, walls.len() as u32);
-                walls.push(NewParticle {
-                    kind: ParticleKind::Wall,
-                    position: centre(k),
-                    velocity,
-                    normal,
-                    wall_partner: 0,
-                });
-            } else {
-                let partner: [i64; D] = std::array::from_fn(|c| k[c].clamp(-1, n[c]));
-                pending_dummies.push((centre(k), partner));
-            }
-        },
-    );
-    for (position, partner) in pending_dummies {
+    let lo: [i64; D] = std::array::from_fn(|c| if c == 0 { -layers - extension } else { -layers });
+    let hi: [i64; D] = std::array::from_fn(|c| if c == D - 1 { n[c] } else { n[c] + layers });
+    for_each_index::<D>(&lo, &hi, |k| {
+        let Some(cell) = classify(k, &n, geometry.paddle.as_ref()) else {
+            return;
+        };
+        if cell.depth > layers {
+            return;
+        }
+        if cell.depth == 1 {
+            wall_index.insert(*k, walls.len() as u32);
+            walls.push(NewParticle {
+                kind: ParticleKind::Wall,
+                position: centre(k),
+                velocity: Vector::<D>::zeros(),
+                normal: cell.normal.normalize(),
+                wall_partner: 0,
+                area: face_area * cell.normal.norm(),
+                body: cell.body,
+            });
+        } else {
+            pending_dummies.push((centre(k), cell.partner, cell.body));
+        }
+    });
+    for (position, partner, body) in pending_dummies {
         dummies.push(NewParticle {
             kind: ParticleKind::Dummy,
             position,
             velocity: Vector::<D>::zeros(),
             normal: Vector::<D>::zeros(),
             wall_partner: wall_index[&partner],
+            area: 0.0,
+            body,
         });
     }
+    let lattice = Lattice {
+        origin: Vector::<2>::new(geometry.tank.min[0], geometry.tank.min[D - 1]),
+        spacing: dx,
+        lo: [0, 0],
+        hi: [n[0], n[D - 1]],
+    };
+    let plane = |p: &Vector<D>| Vector::<2>::new(p[0], p[D - 1]);
+    let (tmin, tmax) = (plane(&geometry.tank.min), plane(&geometry.tank.max));
+    let on_tank_face = |a: &Vector<2>, b: &Vector<2>| {
+        let tol = 1e-9 * (1.0 + tmax.abs().max());
+        (0..2).any(|c| {
+            [tmin[c], tmax[c]]
+                .iter()
+                .any(|f| (a[c] - f).abs() <= tol && (b[c] - f).abs() <= tol)
+        })
+    };
+    for solid in &geometry.solids {
+        let sp = solid_particles(&solid.shape, &lattice, geometry.dummy_layers, |a, b| {
+            !on_tank_face(a, b)
+        });
+        let base = walls.len() as u32;
+        let lift = |p: &Vector<2>| {
+            let mut q = Vector::<D>::zeros();
+            q[0] = p[0];
+            q[D - 1] = p[1];
+            q
+        };
+        for w in &sp.walls {
+            walls.push(NewParticle {
+                kind: ParticleKind::Wall,
+                position: lift(&w.position),
+                velocity: Vector::<D>::zeros(),
+                normal: lift(&w.normal),
+                wall_partner: 0,
+                area: w.area,
+                body: solid.body,
+            });
+        }
+        for d in &sp.dummies {
+            dummies.push(NewParticle {
+                kind: ParticleKind::Dummy,
+                position: lift(&d.position),
+                velocity: Vector::<D>::zeros(),
+                normal: Vector::<D>::zeros(),
+                wall_partner: base + d.partner as u32,
+                area: 0.0,
+                body: solid.body,
+            });
+        }
+    }
+    let in_solid = |p: &Vector<D>| geometry.solids.iter().any(|s| s.shape.contains(&plane(p)));
     let mut filled = std::collections::HashSet::new();
     let mut fluid = Vec::new();
     for block in &geometry.fluid {
         for_each_index::<D>(&[0; D], &n, |k| {
             let p = centre(k);
-            if block.region.contains(&p) && filled.insert(*k) {
+            if block.region.contains(&p) && !in_solid(&p) && filled.insert(*k) {
                 fluid.push(NewParticle {
                     kind: ParticleKind::Fluid,
                     position: p,
                     velocity: block.velocity,
                     normal: Vector::<D>::zeros(),
                     wall_partner: 0,
+                    area: 0.0,
+                    body: 0,
                 });
             }
         });
@@ -181,6 +315,8 @@ mod tests {
                 },
                 velocity: Vector::<2>::zeros(),
             }],
+            paddle: None,
+            solids: Vec::new(),
         }
     }
 

@@ -1,6 +1,8 @@
 //! The simulation state and one projection step (method.md §5; docs/theory.md §7).
 
-use crate::boundary::{self, BoundaryMotion, Collision};
+use crate::absorption::DampingZone;
+use crate::bodies::{Bodies, RigidBody};
+use crate::boundary::{self, Collision};
 use crate::free_surface::{self, FreeSurface};
 use crate::kernel::Kernel;
 use crate::math::{max_by, sum_by, Real, Vector};
@@ -94,6 +96,8 @@ pub struct Params<const D: usize> {
     /// spilled over a wall and is removed from the simulation (counted in
     /// [`StepReport::n_removed`]); DualSPHysics likewise excludes particles that leave its domain.
     pub spill_height: Real,
+    /// Damping zone for wave absorption (stage S10), if any.
+    pub damping: Option<DampingZone>,
 }
 
 /// What one step did (stage S11 diagnostics).
@@ -125,6 +129,10 @@ pub struct StepReport {
     pub max_density_error: Real,
     /// Fluid particles removed this step because they spilled over a wall.
     pub n_removed: usize,
+    /// Pressure solves of the floating-body coupling beyond the first (eq. 12.4).
+    pub coupling_iterations: usize,
+    /// Whether the floating-body coupling converged (true without floating bodies).
+    pub coupling_converged: bool,
 }
 
 /// Why a step failed. The state is left as it was at the failure, for diagnosis.
@@ -202,8 +210,8 @@ pub struct Simulation<const D: usize> {
     pub particles: Particles<D>,
     /// Neighbour list of the last step (pairs found at `r^n`, geometry at `r*`).
     pub neighbors: NeighborList<D>,
-    /// Boundary motion.
-    pub motion: BoundaryMotion,
+    /// Rigid bodies (tank, paddles, structures, floating bodies) and their motion.
+    pub bodies: Bodies<D>,
     /// Simulated time [s].
     pub time: Real,
     /// Steps taken.
@@ -216,13 +224,14 @@ impl<const D: usize> Simulation<D> {
     /// A simulation at `t = 0` over `particles` (from [`crate::setup::build`]).
     pub fn new(params: Params<D>, particles: Particles<D>) -> Self {
         let kernel = Kernel::new(params.smoothing_length);
+        let bodies = Bodies::new(&particles, Vec::new());
         let mut sim = Self {
             f_max: params.gravity.norm(),
             params,
             kernel,
             particles,
             neighbors: NeighborList::default(),
-            motion: BoundaryMotion::Fixed,
+            bodies,
             time: 0.0,
             steps: 0,
             scratch: Scratch::default(),
@@ -247,7 +256,7 @@ impl<const D: usize> Simulation<D> {
         let dt_choice = self.select_time_step()?; // S0
         let dt = dt_choice.dt;
         let t_next = self.time + dt;
-        self.motion.place(t_next, &mut self.particles); // S1
+        self.bodies.place(t_next, dt, &mut self.particles); // S1
         self.reorder_if_due();
         self.refresh_neighbors(); // pairs at r^n
         self.predict(dt); // S2
@@ -257,7 +266,8 @@ impl<const D: usize> Simulation<D> {
         self.detect_free_surface();
         self.evaluate_source(dt); // S4
         self.assemble(); // S5
-        let ppe = self.solve_pressure()?; // S6 (S7: dummy rows are part of the solve)
+        let mut ppe = self.solve_pressure()?; // S6 (S7: dummy rows are part of the solve)
+        let coupling = self.couple_bodies(dt, &mut ppe)?;
         let n_gradient_fallbacks = self.correct_and_advance(dt); // S7, S8
         let shift = self.shift(dt); // S9
         let n_collisions = boundary::separate_close_pairs(
@@ -272,6 +282,7 @@ impl<const D: usize> Simulation<D> {
             &self.neighbors,
             self.params.spacing,
         );
+        self.damp(dt); // S10
         self.time = t_next; // S11
         self.steps += 1;
         let n_removed = self.remove_spilled()?;
@@ -290,7 +301,59 @@ impl<const D: usize> Simulation<D> {
             max_divergence,
             max_density_error,
             n_removed,
+            coupling_iterations: coupling.0,
+            coupling_converged: coupling.1,
         })
+    }
+
+    /// Replaces the rigid bodies (the tank first; see [`Bodies::new`]).
+    pub fn with_bodies(mut self, list: Vec<RigidBody<D>>) -> Self {
+        self.bodies = Bodies::new(&self.particles, list);
+        self
+    }
+
+    /// S6b: the body loads of the pressure just solved, and for floating bodies the
+    /// sub-iterations of eq. 12.4: the acceleration from the load is relaxed (Aitken), `U` and
+    /// `U̇` of the body particles are rewritten, and the source, the rows and the solve are
+    /// repeated until the acceleration stops changing. Returns the extra solves and whether it
+    /// converged; the PPE report of the last solve replaces `ppe`.
+    fn couple_bodies(
+        &mut self,
+        dt: Real,
+        ppe: &mut (SolveInfo, bool),
+    ) -> Result<(usize, bool), StepError> {
+        let g = self.params.gravity;
+        let mut extra = 0;
+        loop {
+            self.bodies.measure_loads(&self.particles);
+            if !self.bodies.has_floating()
+                || self.bodies.relax_floating(g, dt, &mut self.particles)
+            {
+                return Ok((extra, true));
+            }
+            if extra == self.bodies.coupling.max_iterations {
+                return Ok((extra, false));
+            }
+            self.evaluate_source(dt);
+            self.assemble();
+            let again = self.solve_pressure()?;
+            ppe.0.iterations += again.0.iterations;
+            ppe.0.residual = again.0.residual;
+            ppe.1 &= again.1;
+            extra += 1;
+        }
+    }
+
+    /// S10: the damping zone relaxes fluid velocities (eq. 12.5).
+    fn damp(&mut self, dt: Real) {
+        if let Some(zone) = &self.params.damping {
+            let f = self.particles.fluid();
+            zone.apply(
+                dt,
+                &self.particles.position[f.clone()],
+                &mut self.particles.velocity[f],
+            );
+        }
     }
 
     /// S0: `Δt` from the CFL, viscous and force limits (eq. 8.1), with `u^n`.
@@ -540,11 +603,7 @@ impl<const D: usize> Simulation<D> {
                 *r += (*u + u_new) * (0.5 * dt);
                 *u = u_new;
             });
-        let b = p.boundary();
-        let (star, pos) = (&p.position_star[b.clone()], &mut p.position[b.clone()]);
-        pos.copy_from_slice(star);
-        let (vstar, vel) = (&p.velocity_star[b.clone()], &mut p.velocity[b]);
-        vel.copy_from_slice(vstar);
+        self.bodies.advance(dt, p);
         fallbacks
     }
 

@@ -1,0 +1,754 @@
+//! The wave-flume part of a case: wavemaker, tank motion, structures, floating bodies and the
+//! damping zone (schema, range checks and translation into `isph::bodies`).
+
+use crate::case::{Case, CaseError};
+use crate::motion_table::{self, MotionTable};
+use isph::absorption::DampingZone;
+use isph::bodies::{Floating, Motion, Pose, PoseFn, RigidBody};
+use isph::math::{Real, Vector};
+use isph::setup::{PaddleSpec, SolidSpec};
+use isph::solids::Shape;
+use isph::waves::{PaddleKind, RegularPaddle, Solitary};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// `[wavemaker]`: the tank's min-x wall becomes a moving paddle.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WavemakerSpec {
+    /// `"piston"` (horizontal translation) or `"flap"` (rotation about a hinge).
+    #[serde(rename = "type")]
+    pub kind: PaddleType,
+    /// Flap hinge height above the bed [m], in [0, depth). Default 0 (hinged at the bed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hinge_height: Option<Real>,
+    /// Still-water depth at the paddle h [m] for the wavemaker theory. Default: the height of
+    /// the tallest fluid region.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub depth: Option<Real>,
+    /// The paddle motion.
+    pub motion: PaddleMotion,
+}
+
+/// Paddle kind.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PaddleType {
+    /// Piston: the whole wall translates along x.
+    Piston,
+    /// Flap: the wall rotates about a hinge at `hinge_height` above the bed.
+    Flap,
+}
+
+/// How the paddle moves. Displacements are horizontal, at the still-water level, positive
+/// towards the water.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum PaddleMotion {
+    /// Regular waves of height `height` [m] and period `period` [s] (or `wavelength` [m]) by
+    /// first-order (Biesel) wavemaker theory, ramped up over `ramp_periods` periods (default 2).
+    Regular {
+        /// Target wave height H [m].
+        height: Real,
+        /// Wave period T [s] (give this or `wavelength`).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        period: Option<Real>,
+        /// Wavelength L [m] (give this or `period`).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        wavelength: Option<Real>,
+        /// Periods of the start-up ramp [-], ≥ 0. Default 2.
+        #[serde(default = "default_ramp")]
+        ramp_periods: Real,
+    },
+    /// A solitary wave of height `height` [m] by Goring's (1978) piston motion (piston only).
+    Solitary {
+        /// Target wave height H [m], in (0, 0.6 h].
+        height: Real,
+    },
+    /// `X(t) = amplitude sin(2π t / period)`, ramped over `ramp_periods` (default 0).
+    Sinusoidal {
+        /// Amplitude at the still-water level [m].
+        amplitude: Real,
+        /// Period [s].
+        period: Real,
+        /// Periods of the start-up ramp [-]. Default 0.
+        #[serde(default)]
+        ramp_periods: Real,
+    },
+    /// A CSV time series: columns `time` [s] and `displacement` [m] (piston) or `angle` [rad,
+    /// positive when the top moves towards the water] (flap). Relative paths are relative to
+    /// the case file.
+    Table {
+        /// The CSV file.
+        file: PathBuf,
+    },
+}
+
+fn default_ramp() -> Real {
+    2.0
+}
+
+/// `[tank_motion]`: the whole tank moves (a sloshing tank), about `pivot`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TankMotionSpec {
+    /// Centre of rotation at rest [m]. Default the tank's bottom centre.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pivot: Option<Vec<Real>>,
+    /// The motion.
+    pub motion: RigidMotionSpec,
+}
+
+/// A prescribed rigid motion of a tank or structure.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum RigidMotionSpec {
+    /// `X(t) = amplitude sin(ωt)`, `θ(t) = angle_amplitude sin(ωt)`, `ω = 2π/period`, with an
+    /// optional ramp.
+    Sinusoidal {
+        /// Translation amplitude [m], one value per axis. Default zero.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        amplitude: Option<Vec<Real>>,
+        /// Rotation amplitude [rad], counter-clockwise in x–z. Default 0.
+        #[serde(default)]
+        angle_amplitude: Real,
+        /// Period [s].
+        period: Real,
+        /// Periods of the start-up ramp [-]. Default 0.
+        #[serde(default)]
+        ramp_periods: Real,
+    },
+    /// A CSV time series with columns `time` [s], `x` [m], `z` [m], `angle` [rad].
+    Table {
+        /// The CSV file (relative to the case file).
+        file: PathBuf,
+    },
+}
+
+/// `[[structure]]`: a solid in the tank, with automatically generated boundary particles.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StructureSpec {
+    /// Name (prefix of its columns in `bodies.csv`).
+    pub name: String,
+    /// A rectangle by its corners [m].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rectangle: Option<RectSpec>,
+    /// A polygon by its vertices [[x, z], …] [m] (either orientation).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub polygon: Option<Vec<Vec<Real>>>,
+    /// Reference point for loads and motion [m]. Default: the centroid (for a floating body
+    /// the centre of gravity).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference_point: Option<Vec<Real>>,
+    /// `"fixed"` (default), a prescribed motion, or `{ floating = { … } }`.
+    #[serde(default)]
+    pub motion: StructureMotion,
+}
+
+/// A rectangle by its corners.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RectSpec {
+    /// Lower corner [m].
+    pub min: Vec<Real>,
+    /// Upper corner [m].
+    pub max: Vec<Real>,
+}
+
+/// How a structure moves.
+#[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum StructureMotion {
+    /// Fixed.
+    #[default]
+    Fixed,
+    /// Prescribed (as `[tank_motion]`), about the reference point.
+    Prescribed(RigidMotionSpec),
+    /// A floating rigid body.
+    Floating(FloatingSpec),
+}
+
+/// Mass properties of a floating body: `density` (uniform body: mass, centre of gravity and
+/// inertia from the shape), or `mass` with `inertia` (centre of gravity = reference point).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FloatingSpec {
+    /// Body density [kg m⁻³] (uniform body).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub density: Option<Real>,
+    /// Mass per metre of width [kg m⁻¹].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass: Option<Real>,
+    /// Moment of inertia about the centre of gravity per metre of width [kg m].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inertia: Option<Real>,
+    /// Free degrees of freedom among `"surge"`, `"heave"`, `"roll"`. Default all three. The
+    /// body starts at rest where its shape is given (give it off equilibrium for a decay test).
+    #[serde(default = "all_dofs")]
+    pub free: Vec<Dof>,
+}
+
+/// A rigid-body degree of freedom in 2D.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Dof {
+    /// Translation along x.
+    Surge,
+    /// Translation along z.
+    Heave,
+    /// Rotation in the x–z plane.
+    Roll,
+}
+
+fn all_dofs() -> Vec<Dof> {
+    vec![Dof::Surge, Dof::Heave, Dof::Roll]
+}
+
+/// `[damping]`: a damping zone for wave absorption (docs/theory.md eq. 12.5).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DampingSpec {
+    /// x where damping begins [m].
+    pub start: Real,
+    /// x where it reaches full strength [m] (≠ start; `end < start` damps the low-x end).
+    pub end: Real,
+    /// Relaxation rate at full strength γ [s⁻¹], in (0, 1000]. Default 10.
+    #[serde(default = "default_strength")]
+    pub strength: Real,
+}
+
+fn default_strength() -> Real {
+    10.0
+}
+
+impl StructureSpec {
+    /// The shape of the structure (checked: exactly one of rectangle / polygon).
+    pub fn shape(&self) -> Shape {
+        if let Some(r) = &self.rectangle {
+            Shape::Rectangle {
+                min: Vector::<2>::new(r.min[0], r.min[1]),
+                max: Vector::<2>::new(r.max[0], r.max[1]),
+            }
+        } else {
+            Shape::Polygon {
+                vertices: self
+                    .polygon
+                    .iter()
+                    .flatten()
+                    .map(|v| Vector::<2>::new(v[0], v[1]))
+                    .collect(),
+            }
+        }
+    }
+
+    /// The reference point [m]: given, else the centroid of the shape.
+    pub fn reference(&self) -> Vector<2> {
+        self.reference_point
+            .as_ref()
+            .map_or_else(|| self.shape().centroid(), |p| Vector::<2>::new(p[0], p[1]))
+    }
+}
+
+/// A motion time series, loaded relative to the case file's folder.
+fn load_table(case_file: &Path, file: &Path, columns: &[&str]) -> Result<MotionTable, String> {
+    let path = case_file
+        .parent()
+        .map_or_else(|| file.to_path_buf(), |d| d.join(file));
+    motion_table::load(&path, columns).map_err(|e| e.to_string())
+}
+
+/// The start-up ramp of prescribed motions: `r(t/t_r)` with the quintic smoothstep of
+/// docs/theory.md §11 (`isph::waves::smooth_ramp`); no ramp when `t_r = 0`.
+fn ramp(t: Real, ramp_time: Real) -> Real {
+    if ramp_time <= 0.0 {
+        1.0
+    } else {
+        isph::waves::smooth_ramp(t / ramp_time)
+    }
+}
+
+/// The bodies of a case in body-index order: tank (0), paddle (1, if any), structures.
+pub struct BodySetup {
+    /// Paddle geometry for `setup::build`.
+    pub paddle: Option<PaddleSpec>,
+    /// Solids for `setup::build`.
+    pub solids: Vec<SolidSpec>,
+    /// The rigid bodies.
+    pub bodies: Vec<RigidBody<2>>,
+    /// Damping zone.
+    pub damping: Option<DampingZone>,
+    /// Largest paddle excursion behind its rest position [m].
+    pub back_travel: Real,
+    /// Largest displacement of any tank point over the run [m] (sloshing), which widens the
+    /// domain box.
+    pub tank_excursion: Real,
+}
+
+/// Translates the flume part of a checked case; reads motion tables (their errors name the
+/// table file, line and column).
+pub fn resolve(case: &Case, case_file: &Path) -> Result<BodySetup, String> {
+    let (tmin, tmax) = (&case.tank.min, &case.tank.max);
+    let g = crate::case::norm(&case.fluid.gravity);
+    let mut bodies = Vec::new();
+    let tank_pivot = Vector::<2>::new(0.5 * (tmin[0] + tmax[0]), tmin[1]);
+    let tank_motion = match &case.tank_motion {
+        None => Motion::Fixed,
+        Some(m) => {
+            let pivot = m
+                .pivot
+                .as_ref()
+                .map_or(tank_pivot, |p| Vector::<2>::new(p[0], p[1]));
+            bodies.push(RigidBody::new("tank", pivot, Motion::Fixed));
+            Motion::Prescribed(rigid_pose(&m.motion, case_file)?)
+        }
+    };
+    if bodies.is_empty() {
+        bodies.push(RigidBody::new("tank", tank_pivot, Motion::Fixed));
+    }
+    let extent = Vector::<2>::new(tmax[0] - tmin[0], tmax[1] - tmin[1]).norm();
+    let tank_excursion = match &tank_motion {
+        Motion::Prescribed(pose) => (0..=2000)
+            .map(|k| {
+                let p = pose(case.end_time * k as Real / 2000.0);
+                p.offset.norm() + p.angle.abs() * extent
+            })
+            .fold(0.0, Real::max),
+        _ => 0.0,
+    };
+    bodies[0].motion = tank_motion;
+    let mut paddle = None;
+    let mut back_travel = 0.0;
+    if let Some(w) = &case.wavemaker {
+        let depth = w.depth.unwrap_or_else(|| case.depth_scale());
+        let hinge = w.hinge_height.unwrap_or(0.0);
+        let kind = match w.kind {
+            PaddleType::Piston => PaddleKind::Piston,
+            PaddleType::Flap => PaddleKind::Flap {
+                hinge_height: hinge,
+            },
+        };
+        let x_of_t: Arc<dyn Fn(Real) -> Real + Send + Sync> = match &w.motion {
+            PaddleMotion::Regular {
+                height,
+                period,
+                wavelength,
+                ramp_periods,
+            } => {
+                let period = period.unwrap_or_else(|| {
+                    isph::waves::period_from_wavelength(wavelength.unwrap_or(1.0), depth, g)
+                });
+                let paddle =
+                    RegularPaddle::for_target(*height, period, depth, g, kind, *ramp_periods);
+                Arc::new(move |t| paddle.displacement(t))
+            }
+            PaddleMotion::Solitary { height } => {
+                let s = Solitary {
+                    height: *height,
+                    depth,
+                    g,
+                };
+                Arc::new(move |t| s.paddle_displacement(t))
+            }
+            PaddleMotion::Sinusoidal {
+                amplitude,
+                period,
+                ramp_periods,
+            } => {
+                let (a, w, tr) = (
+                    *amplitude,
+                    2.0 * std::f64::consts::PI / period,
+                    ramp_periods * period,
+                );
+                Arc::new(move |t| ramp(t, tr) * a * (w * t).sin())
+            }
+            PaddleMotion::Table { file } => {
+                let column = match w.kind {
+                    PaddleType::Piston => "displacement",
+                    PaddleType::Flap => "angle",
+                };
+                let table = load_table(case_file, file, &[column])?;
+                Arc::new(move |t| table.sample(0, t))
+            }
+        };
+        let lever = depth - hinge;
+        let is_table_angle = matches!(w.motion, PaddleMotion::Table { .. });
+        let pose: PoseFn<2> = match w.kind {
+            PaddleType::Piston => Arc::new(move |t| Pose {
+                offset: Vector::<2>::new(x_of_t(t), 0.0),
+                angle: 0.0,
+            }),
+            PaddleType::Flap => Arc::new(move |t| {
+                let x = x_of_t(t);
+                let angle = if is_table_angle {
+                    -x
+                } else {
+                    -(x / lever).clamp(-1.0, 1.0).asin()
+                };
+                Pose {
+                    offset: Vector::<2>::zeros(),
+                    angle,
+                }
+            }),
+        };
+        let duration = case.end_time;
+        let samples = 2000;
+        back_travel = (0..=samples)
+            .map(|k| {
+                let t = duration * k as Real / samples as Real;
+                let p = pose(t);
+                // The paddle face's furthest point behind x = tank.min (the top for a flap).
+                let top = case.tank.max[1] - (tmin[1] + hinge);
+                let bottom = -hinge;
+                let face = [top, bottom]
+                    .iter()
+                    .map(|&z| p.offset[0] - p.angle.sin() * z)
+                    .fold(Real::INFINITY, Real::min);
+                -face
+            })
+            .fold(0.0, Real::max);
+        let origin = Vector::<2>::new(tmin[0], tmin[1] + hinge);
+        paddle = Some(PaddleSpec {
+            body: bodies.len() as u16,
+            back_travel,
+        });
+        bodies.push(RigidBody::new(
+            "paddle",
+            origin,
+            Motion::Prescribed(pose),
+        ));
+    }
+    let mut solids = Vec::new();
+    for s in &case.structure {
+        let shape = s.shape();
+        let mut origin = s.reference();
+        let motion = match &s.motion {
+            StructureMotion::Fixed => Motion::Fixed,
+            StructureMotion::Prescribed(m) => Motion::Prescribed(rigid_pose(m, case_file)?),
+            StructureMotion::Floating(f) => {
+                let (mass, inertia) = match (f.density, f.mass, f.inertia) {
+                    (Some(rho), _, _) => {
+                        origin = shape.centroid();
+                        (rho * shape.area(), rho * shape.second_moment_about(&origin))
+                    }
+                    (None, Some(m), Some(i)) => (m, i),
+                    _ => unreachable!("checked: density, or mass and inertia"),
+                };
+                let free = [Dof::Surge, Dof::Heave, Dof::Roll].map(|d| f.free.contains(&d));
+                Motion::Floating(Floating {
+                    mass,
+                    inertia,
+                    free,
+                })
+            }
+        };
+        solids.push(SolidSpec {
+            shape,
+            body: bodies.len() as u16,
+        });
+        bodies.push(RigidBody::new(s.name.clone(), origin, motion));
+    }
+    let damping = case.damping.as_ref().map(|d| DampingZone {
+        start: d.start,
+        end: d.end,
+        strength: d.strength,
+    });
+    Ok(BodySetup {
+        paddle,
+        solids,
+        bodies,
+        damping,
+        back_travel,
+        tank_excursion,
+    })
+}
+
+/// The pose function of a prescribed rigid motion.
+fn rigid_pose(m: &RigidMotionSpec, case_file: &Path) -> Result<PoseFn<2>, String> {
+    Ok(match m {
+        RigidMotionSpec::Sinusoidal {
+            amplitude,
+            angle_amplitude,
+            period,
+            ramp_periods,
+        } => {
+            let a = amplitude
+                .as_ref()
+                .map_or(Vector::<2>::zeros(), |v| Vector::<2>::new(v[0], v[1]));
+            let (th, w, tr) = (
+                *angle_amplitude,
+                2.0 * std::f64::consts::PI / period,
+                ramp_periods * period,
+            );
+            Arc::new(move |t| {
+                let s = ramp(t, tr) * (w * t).sin();
+                Pose {
+                    offset: a * s,
+                    angle: th * s,
+                }
+            })
+        }
+        RigidMotionSpec::Table { file } => {
+            let table = load_table(case_file, file, &["x", "z", "angle"])?;
+            Arc::new(move |t| Pose {
+                offset: Vector::<2>::new(table.sample(0, t), table.sample(1, t)),
+                angle: table.sample(2, t),
+            })
+        }
+    })
+}
+
+/// Range checks of the flume part of a case; `fail(field, message)` builds the error with the
+/// field's line.
+pub fn validate(
+    case: &Case,
+    fail: &dyn Fn(&str, String) -> CaseError,
+) -> Result<(), CaseError> {
+    let dx = case.particles.spacing;
+    let (tmin, tmax) = (&case.tank.min, &case.tank.max);
+    let finite_positive = |field: &str, v: Real| {
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err(fail(field, format!("must be a positive finite number, got {v}")))
+        }
+    };
+    let point = |field: &str, v: &[Real]| {
+        if v.len() != 2 || v.iter().any(|x| !x.is_finite()) {
+            Err(fail(field, format!("must be 2 finite numbers [x, z], got {v:?}")))
+        } else {
+            Ok(())
+        }
+    };
+    if let Some(w) = &case.wavemaker {
+        let depth = w.depth.unwrap_or_else(|| case.depth_scale());
+        if let Some(d) = w.depth {
+            if !(d > 0.0 && d <= tmax[1] - tmin[1]) {
+                return Err(fail(
+                    "wavemaker.depth",
+                    format!("must lie in (0, {}] m (the tank height), got {d}", tmax[1] - tmin[1]),
+                ));
+            }
+        }
+        if let Some(l) = w.hinge_height {
+            if w.kind != PaddleType::Flap {
+                return Err(fail("wavemaker.hinge_height", "is only for type = \"flap\"".into()));
+            }
+            if !(l.is_finite() && l >= 0.0 && l < depth) {
+                return Err(fail(
+                    "wavemaker.hinge_height",
+                    format!("must lie in [0, {depth}) m (below the still-water depth), got {l}"),
+                ));
+            }
+        }
+        match &w.motion {
+            PaddleMotion::Regular {
+                height,
+                period,
+                wavelength,
+                ramp_periods,
+            } => {
+                finite_positive("wavemaker.motion.regular.height", *height)?;
+                match (period, wavelength) {
+                    (Some(t), None) => finite_positive("wavemaker.motion.regular.period", *t)?,
+                    (None, Some(l)) => {
+                        finite_positive("wavemaker.motion.regular.wavelength", *l)?
+                    }
+                    _ => {
+                        return Err(fail(
+                            "wavemaker.motion.regular",
+                            "give exactly one of `period` [s] and `wavelength` [m]".into(),
+                        ))
+                    }
+                }
+                if !(ramp_periods.is_finite() && *ramp_periods >= 0.0) {
+                    return Err(fail(
+                        "wavemaker.motion.regular.ramp_periods",
+                        format!("must be ≥ 0, got {ramp_periods}"),
+                    ));
+                }
+                if *height > 0.78 * depth {
+                    return Err(fail(
+                        "wavemaker.motion.regular.height",
+                        format!("must be below the breaking limit 0.78 h = {} m, got {height}", 0.78 * depth),
+                    ));
+                }
+            }
+            PaddleMotion::Solitary { height } => {
+                if w.kind != PaddleType::Piston {
+                    return Err(fail(
+                        "wavemaker.motion.solitary",
+                        "Goring's solitary-wave motion needs type = \"piston\"".into(),
+                    ));
+                }
+                if !(height.is_finite() && *height > 0.0 && *height <= 0.6 * depth) {
+                    return Err(fail(
+                        "wavemaker.motion.solitary.height",
+                        format!("must lie in (0, 0.6 h] = (0, {}] m, got {height}", 0.6 * depth),
+                    ));
+                }
+            }
+            PaddleMotion::Sinusoidal {
+                amplitude,
+                period,
+                ramp_periods,
+            } => {
+                if !amplitude.is_finite() {
+                    return Err(fail("wavemaker.motion.sinusoidal.amplitude", "must be finite".into()));
+                }
+                finite_positive("wavemaker.motion.sinusoidal.period", *period)?;
+                if !(ramp_periods.is_finite() && *ramp_periods >= 0.0) {
+                    return Err(fail(
+                        "wavemaker.motion.sinusoidal.ramp_periods",
+                        format!("must be ≥ 0, got {ramp_periods}"),
+                    ));
+                }
+            }
+            PaddleMotion::Table { .. } => {}
+        }
+    }
+    if let Some(m) = &case.tank_motion {
+        if let Some(p) = &m.pivot {
+            point("tank_motion.pivot", p)?;
+        }
+        check_rigid(&m.motion, "tank_motion.motion", fail)?;
+        if case.wavemaker.is_some() {
+            return Err(fail(
+                "tank_motion",
+                "a moving tank cannot also have a wavemaker".into(),
+            ));
+        }
+    }
+    for (k, s) in case.structure.iter().enumerate() {
+        let field = |f: &str| format!("structure.{k}.{f}");
+        let ok = !s.name.is_empty()
+            && s.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+            && s.name != "tank"
+            && s.name != "paddle";
+        if !ok {
+            return Err(fail(&field("name"), format!("structure names must be non-empty letters, digits, '_' or '-', not `tank` or `paddle`; got {:?}", s.name)));
+        }
+        if case.structure[..k].iter().any(|o| o.name == s.name) {
+            return Err(fail(&field("name"), format!("structure name {:?} is used twice", s.name)));
+        }
+        match (&s.rectangle, &s.polygon) {
+            (Some(r), None) => {
+                point(&field("rectangle.min"), &r.min)?;
+                point(&field("rectangle.max"), &r.max)?;
+            }
+            (None, Some(vs)) => {
+                for (i, v) in vs.iter().enumerate() {
+                    point(&field(&format!("polygon.{i}")), v)?;
+                }
+            }
+            _ => {
+                return Err(fail(
+                    &format!("structure.{k}"),
+                    "give exactly one of `rectangle = { min, max }` and `polygon = [[x, z], …]`".into(),
+                ))
+            }
+        }
+        let shape = s.shape();
+        let which = if s.rectangle.is_some() { "rectangle" } else { "polygon" };
+        shape
+            .validate()
+            .map_err(|e| fail(&field(which), e))?;
+        let (lo, hi) = shape_bounds(&shape);
+        let tol = 1e-9 * dx;
+        if (0..2).any(|c| lo[c] < tmin[c] - tol || hi[c] > tmax[c] + tol) {
+            return Err(fail(
+                &field(which),
+                format!(
+                    "the structure spans [{:?}, {:?}] m and must lie inside the tank {tmin:?} to {tmax:?} m",
+                    [lo[0], lo[1]],
+                    [hi[0], hi[1]]
+                ),
+            ));
+        }
+        let thin = (0..2).map(|c| hi[c] - lo[c]).fold(Real::INFINITY, Real::min);
+        if thin < 2.0 * dx {
+            return Err(fail(
+                &field(which),
+                format!("the structure is {thin} m thick; at least 2 particle spacings ({} m) are needed so that both faces get a wall layer and no fluid leaks through", 2.0 * dx),
+            ));
+        }
+        if let Some(p) = &s.reference_point {
+            point(&field("reference_point"), p)?;
+        }
+        match &s.motion {
+            StructureMotion::Fixed => {}
+            StructureMotion::Prescribed(m) => check_rigid(m, &field("motion.prescribed"), fail)?,
+            StructureMotion::Floating(f) => {
+                let ff = |n: &str| field(&format!("motion.floating.{n}"));
+                match (f.density, f.mass, f.inertia) {
+                    (Some(rho), None, None) => finite_positive(&ff("density"), rho)?,
+                    (None, Some(m), Some(i)) => {
+                        finite_positive(&ff("mass"), m)?;
+                        finite_positive(&ff("inertia"), i)?;
+                    }
+                    _ => {
+                        return Err(fail(
+                            &field("motion.floating"),
+                            "give `density` [kg/m³] (a uniform body), or both `mass` [kg/m] and `inertia` [kg m] (then the reference point is the centre of gravity)".into(),
+                        ))
+                    }
+                }
+            }
+        }
+    }
+    if let Some(d) = &case.damping {
+        let inside = |x: Real| x >= tmin[0] && x <= tmax[0];
+        if !(d.start.is_finite() && inside(d.start)) {
+            return Err(fail("damping.start", format!("must lie in the tank, [{}, {}] m, got {}", tmin[0], tmax[0], d.start)));
+        }
+        if !(d.end.is_finite() && inside(d.end)) || (d.end - d.start).abs() < dx {
+            return Err(fail("damping.end", format!("must lie in the tank, [{}, {}] m, at least one spacing from `start`, got {}", tmin[0], tmax[0], d.end)));
+        }
+        if !(d.strength > 0.0 && d.strength <= 1000.0) {
+            return Err(fail("damping.strength", format!("must lie in (0, 1000] s⁻¹, got {}", d.strength)));
+        }
+    }
+    Ok(())
+}
+
+fn check_rigid(
+    m: &RigidMotionSpec,
+    field: &str,
+    fail: &dyn Fn(&str, String) -> CaseError,
+) -> Result<(), CaseError> {
+    if let RigidMotionSpec::Sinusoidal {
+        amplitude,
+        angle_amplitude,
+        period,
+        ramp_periods,
+    } = m
+    {
+        if let Some(a) = amplitude {
+            if a.len() != 2 || a.iter().any(|x| !x.is_finite()) {
+                return Err(fail(&format!("{field}.sinusoidal.amplitude"), format!("must be 2 finite numbers [x, z] m, got {a:?}")));
+            }
+        }
+        if !angle_amplitude.is_finite() || angle_amplitude.abs() > 1.0 {
+            return Err(fail(&format!("{field}.sinusoidal.angle_amplitude"), format!("must lie in [−1, 1] rad, got {angle_amplitude}")));
+        }
+        if !(period.is_finite() && *period > 0.0) {
+            return Err(fail(&format!("{field}.sinusoidal.period"), format!("must be a positive number of seconds, got {period}")));
+        }
+        if !(ramp_periods.is_finite() && *ramp_periods >= 0.0) {
+            return Err(fail(&format!("{field}.sinusoidal.ramp_periods"), format!("must be ≥ 0, got {ramp_periods}")));
+        }
+    }
+    Ok(())
+}
+
+/// Bounding box of a shape [m].
+pub fn shape_bounds(shape: &Shape) -> (Vector<2>, Vector<2>) {
+    match shape {
+        Shape::Rectangle { min, max } => (*min, *max),
+        Shape::Polygon { vertices } => vertices.iter().fold(
+            (Vector::<2>::repeat(Real::INFINITY), Vector::<2>::repeat(Real::NEG_INFINITY)),
+            |(lo, hi), v| (lo.inf(v), hi.sup(v)),
+        ),
+    }
+}

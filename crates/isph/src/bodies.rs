@@ -1,0 +1,507 @@
+//! Rigid bodies: the tank, wavemaker paddles, structures and floating bodies (docs/theory.md §12).
+//!
+//! Every boundary particle belongs to one rigid body (`Particles::body`; body 0 is the tank).
+//! A body's pose is a translation `X` of its reference point `o` and a rotation `θ` in the
+//! plane of the first and the vertical axis (x–z; counter-clockwise positive with x to the right
+//! and z up). A particle with rest position `r0` is at
+//!
+//! ```text
+//! q = R(θ)(r0 − o),   r = o + X + q,   U = Ẋ + θ̇ J q,   U̇ = Ẍ + θ̈ J q − θ̇² q,   n = R(θ) n0
+//! ```
+//!
+//! with `J q = (−q_z, q_x)` the quarter turn (eq. 12.1). `U` and `U̇` enter the PPE source and the
+//! wall rows (docs/theory.md §5). Loads are the pressure force and moment from the wall
+//! particles (eq. 12.2); floating bodies move under them with gravity (eq. 12.3), coupled to the
+//! pressure solve by Aitken-relaxed sub-iterations (eq. 12.4).
+
+use crate::math::{sum_by, Real, Vector};
+use crate::particles::Particles;
+use rayon::prelude::*;
+use std::sync::Arc;
+
+/// Pose of a rigid body relative to its rest pose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pose<const D: usize> {
+    /// Translation of the reference point `X` [m].
+    pub offset: Vector<D>,
+    /// Rotation about the reference point in the x–z plane `θ` [rad], counter-clockwise.
+    pub angle: Real,
+}
+
+/// A prescribed pose as a function of time [s] (defined for every `t`, including `t < 0`).
+pub type PoseFn<const D: usize> = Arc<dyn Fn(Real) -> Pose<D> + Send + Sync>;
+
+/// Mass properties and free degrees of freedom of a floating body.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Floating {
+    /// Mass `m` [kg] (per metre of width in 2D).
+    pub mass: Real,
+    /// Moment of inertia about the centre of gravity for the x–z rotation `I_G` [kg m²]
+    /// (per metre of width in 2D).
+    pub inertia: Real,
+    /// Free degrees of freedom: surge (x), heave (z), pitch/roll (rotation in x–z).
+    pub free: [bool; 3],
+}
+
+/// How a body moves.
+#[derive(Clone)]
+pub enum Motion<const D: usize> {
+    /// Fixed: `U = U̇ = 0`.
+    Fixed,
+    /// Prescribed pose; `U` and `U̇` are central differences of it over ±[`FD_STEP`].
+    Prescribed(PoseFn<D>),
+    /// Moves under gravity and the fluid load; the reference point is its centre of gravity.
+    Floating(Floating),
+}
+
+impl<const D: usize> std::fmt::Debug for Motion<D> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Motion::Fixed => write!(f, "Fixed"),
+            Motion::Prescribed(_) => write!(f, "Prescribed(..)"),
+            Motion::Floating(b) => write!(f, "Floating({b:?})"),
+        }
+    }
+}
+
+/// Half-width of the central differences that give a prescribed motion's `U` and `U̇` [s]:
+/// the truncation error is `δ²/6 |X'''|` (about 10⁻⁸ relative for a wave period of 1 s) and
+/// the round-off `ε |X| / δ²` stays below 10⁻⁹ m s⁻² for strokes under 1 m.
+pub const FD_STEP: Real = 1e-4;
+
+/// Kinematic state of a rigid body.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RigidState<const D: usize> {
+    /// Translation `X` [m].
+    pub offset: Vector<D>,
+    /// Rotation `θ` [rad].
+    pub angle: Real,
+    /// Velocity of the reference point `Ẋ` [m s⁻¹].
+    pub velocity: Vector<D>,
+    /// Angular velocity `θ̇` [rad s⁻¹].
+    pub angular_velocity: Real,
+    /// Acceleration of the reference point `Ẍ` [m s⁻²].
+    pub acceleration: Vector<D>,
+    /// Angular acceleration `θ̈` [rad s⁻²].
+    pub angular_acceleration: Real,
+}
+
+impl<const D: usize> Default for RigidState<D> {
+    fn default() -> Self {
+        Self {
+            offset: Vector::<D>::zeros(),
+            angle: 0.0,
+            velocity: Vector::<D>::zeros(),
+            angular_velocity: 0.0,
+            acceleration: Vector::<D>::zeros(),
+            angular_acceleration: 0.0,
+        }
+    }
+}
+
+/// Fluid load on a body: pressure force and moment about its current reference point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Load<const D: usize> {
+    /// Force on the body [N] (per metre of width in 2D).
+    pub force: Vector<D>,
+    /// Moment about the reference point, counter-clockwise in x–z [N m] (per metre in 2D).
+    pub moment: Real,
+}
+
+impl<const D: usize> Default for Load<D> {
+    fn default() -> Self {
+        Self {
+            force: Vector::<D>::zeros(),
+            moment: 0.0,
+        }
+    }
+}
+
+/// One rigid body.
+#[derive(Clone, Debug)]
+pub struct RigidBody<const D: usize> {
+    /// Name (column prefix in the outputs).
+    pub name: String,
+    /// Reference point at rest `o` [m]: the pivot of a prescribed rotation, the centre of
+    /// gravity of a floating body, the point moments are taken about.
+    pub origin: Vector<D>,
+    /// How it moves.
+    pub motion: Motion<D>,
+    /// State at `t^n`.
+    pub state: RigidState<D>,
+    /// State at `t^{n+1}` (predicted in S1, final after the pressure solve).
+    pub next: RigidState<D>,
+    /// Fluid load of the last pressure solve.
+    pub load: Load<D>,
+    aitken: Aitken,
+}
+
+impl<const D: usize> RigidBody<D> {
+    /// A body at rest.
+    pub fn new(name: impl Into<String>, origin: Vector<D>, motion: Motion<D>) -> Self {
+        Self {
+            name: name.into(),
+            origin,
+            motion,
+            state: RigidState::default(),
+            next: RigidState::default(),
+            load: Load::default(),
+            aitken: Aitken::default(),
+        }
+    }
+
+    /// Current position of the reference point `o + X` [m].
+    pub fn reference_point(&self) -> Vector<D> {
+        self.origin + self.state.offset
+    }
+}
+
+/// Coupling of floating bodies with the pressure solve (eq. 12.4).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Coupling {
+    /// Converged when the change of every body's generalised acceleration is below this times
+    /// `|g|` [-].
+    pub tolerance: Real,
+    /// Most pressure solves per step.
+    pub max_iterations: usize,
+}
+
+impl Default for Coupling {
+    fn default() -> Self {
+        Self {
+            tolerance: 1e-4,
+            max_iterations: 30,
+        }
+    }
+}
+
+/// Aitken's Δ² relaxation of the fixed-point iteration on the body acceleration
+/// (Küttler & Wall 2008, *Comput. Mech.* 43:61–72).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Aitken {
+    omega: Real,
+    last: Option<[Real; 3]>,
+}
+
+impl Default for Aitken {
+    fn default() -> Self {
+        Self {
+            omega: 1.0,
+            last: None,
+        }
+    }
+}
+
+/// All rigid bodies of a simulation and the rest positions of their particles.
+#[derive(Clone, Debug)]
+pub struct Bodies<const D: usize> {
+    /// The bodies; index = `Particles::body` value.
+    pub list: Vec<RigidBody<D>>,
+    /// Sub-iteration settings for floating bodies.
+    pub coupling: Coupling,
+    rest_position: Vec<Vector<D>>,
+    rest_normal: Vec<Vector<D>>,
+}
+
+/// Position, velocity, acceleration and (rotated) normal of a body point with rest position
+/// `r0` and rest normal `n0` (eq. 12.1).
+fn point_kinematics<const D: usize>(
+    origin: &Vector<D>,
+    s: &RigidState<D>,
+    r0: &Vector<D>,
+    n0: &Vector<D>,
+) -> [Vector<D>; 4] {
+    let q = rotate(&(r0 - origin), s.angle);
+    let jq = quarter_turn(&q);
+    [
+        origin + s.offset + q,
+        s.velocity + jq * s.angular_velocity,
+        s.acceleration + jq * s.angular_acceleration - q * s.angular_velocity.powi(2),
+        rotate(n0, s.angle),
+    ]
+}
+
+/// `R(θ) v`: rotation in the plane of axes 0 and `D − 1`.
+pub fn rotate<const D: usize>(v: &Vector<D>, angle: Real) -> Vector<D> {
+    let (s, c) = angle.sin_cos();
+    let mut r = *v;
+    r[0] = c * v[0] - s * v[D - 1];
+    r[D - 1] = s * v[0] + c * v[D - 1];
+    r
+}
+
+/// `J v = (−v_z, v_x)` in the plane of axes 0 and `D − 1` (zero elsewhere).
+fn quarter_turn<const D: usize>(v: &Vector<D>) -> Vector<D> {
+    let mut r = Vector::<D>::zeros();
+    r[0] = -v[D - 1];
+    r[D - 1] = v[0];
+    r
+}
+
+/// `a × b` in the x–z plane (counter-clockwise component) [units of a·b].
+fn cross<const D: usize>(a: &Vector<D>, b: &Vector<D>) -> Real {
+    a[0] * b[D - 1] - a[D - 1] * b[0]
+}
+
+/// State of a prescribed pose at `t` with `U`, `U̇` by central differences.
+fn prescribed_state<const D: usize>(pose: &PoseFn<D>, t: Real) -> RigidState<D> {
+    let (m, c, p) = (pose(t - FD_STEP), pose(t), pose(t + FD_STEP));
+    let h = FD_STEP;
+    RigidState {
+        offset: c.offset,
+        angle: c.angle,
+        velocity: (p.offset - m.offset) / (2.0 * h),
+        angular_velocity: (p.angle - m.angle) / (2.0 * h),
+        acceleration: (p.offset - c.offset * 2.0 + m.offset) / (h * h),
+        angular_acceleration: (p.angle - 2.0 * c.angle + m.angle) / (h * h),
+    }
+}
+
+impl<const D: usize> Bodies<D> {
+    /// Bodies over `particles` (rest positions taken now). `list[0]` is the tank; a list
+    /// shorter than the largest body index in `particles` is completed with fixed bodies.
+    pub fn new(particles: &Particles<D>, mut list: Vec<RigidBody<D>>) -> Self {
+        let n_bodies = particles.body.iter().map(|&b| b as usize + 1).max().unwrap_or(1);
+        while list.len() < n_bodies {
+            let name = if list.is_empty() {
+                "tank".to_string()
+            } else {
+                format!("body{}", list.len())
+            };
+            list.push(RigidBody::new(name, Vector::<D>::zeros(), Motion::Fixed));
+        }
+        let b = particles.boundary();
+        let mut bodies = Self {
+            list,
+            coupling: Coupling::default(),
+            rest_position: particles.position[b.clone()].to_vec(),
+            rest_normal: particles.normal[particles.walls()].to_vec(),
+        };
+        for body in &mut bodies.list {
+            body.state = match &body.motion {
+                Motion::Prescribed(pose) => prescribed_state(pose, 0.0),
+                _ => RigidState::default(),
+            };
+            body.next = body.state;
+        }
+        bodies
+    }
+
+    /// Whether any body floats.
+    pub fn has_floating(&self) -> bool {
+        self.list
+            .iter()
+            .any(|b| matches!(b.motion, Motion::Floating(_)))
+    }
+
+    /// Whether every body is fixed (nothing to place).
+    pub fn all_fixed(&self) -> bool {
+        self.list.iter().all(|b| matches!(b.motion, Motion::Fixed))
+    }
+
+    /// S1: the state of every body at `t_next = t^n + Δt`, and the boundary particles'
+    /// position `r*`, velocity `U`, acceleration `U̇` and normal there. Prescribed bodies take
+    /// their pose; floating bodies are predicted with the last acceleration,
+    /// `X* = X + Δt Ẋ + ½ Δt² Ẍ` (the sub-iterations correct `U` and `U̇`, eq. 12.4).
+    pub fn place(&mut self, t_next: Real, dt: Real, particles: &mut Particles<D>) {
+        for body in &mut self.list {
+            let s = body.state;
+            body.next = match &body.motion {
+                Motion::Fixed => RigidState::default(),
+                Motion::Prescribed(pose) => prescribed_state(pose, t_next),
+                Motion::Floating(_) => RigidState {
+                    offset: s.offset + s.velocity * dt + s.acceleration * (0.5 * dt * dt),
+                    angle: s.angle + s.angular_velocity * dt + 0.5 * dt * dt * s.angular_acceleration,
+                    velocity: s.velocity + s.acceleration * dt,
+                    angular_velocity: s.angular_velocity + s.angular_acceleration * dt,
+                    ..s
+                },
+            };
+            body.aitken.last = None;
+        }
+        if self.all_fixed() && t_next > dt {
+            return;
+        }
+        self.write_kinematics(particles, true);
+    }
+
+    /// Writes the `next` kinematics into the boundary particles: `r*` (if `positions`), `U`
+    /// (into `velocity_star`), `U̇` and the rotated wall normals.
+    fn write_kinematics(&self, particles: &mut Particles<D>, positions: bool) {
+        let b = particles.boundary();
+        let n_wall = particles.walls().len();
+        let (list, rest, rest_n) = (&self.list, &self.rest_position, &self.rest_normal);
+        let body = &particles.body;
+        let zero = Vector::<D>::zeros();
+        particles.position_star[b.clone()]
+            .par_iter_mut()
+            .zip(particles.velocity_star[b.clone()].par_iter_mut())
+            .zip(particles.acceleration[b.clone()].par_iter_mut())
+            .zip(particles.normal[b].par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (((r, u), a), n))| {
+                let rb = &list[body[i] as usize];
+                let n0 = if i < n_wall { &rest_n[i] } else { &zero };
+                let [ri, ui, ai, ni] = point_kinematics(&rb.origin, &rb.next, &rest[i], n0);
+                if positions {
+                    *r = ri;
+                }
+                *u = ui;
+                *a = ai;
+                *n = ni;
+            });
+    }
+
+    /// Pressure force and moment on every body from its wall particles at `r*` (method.md §11;
+    /// eq. 12.2): `F = −Σ_w P_w ΔA_w n_w`, `M = Σ_w (r_w − c) × (−P_w ΔA_w n_w)`, with `c` the
+    /// body's reference point at `t^{n+1}`. Viscous stress is not included.
+    ///
+    /// The wall pressure is taken at the wall particle, Δx/2 behind the surface, without
+    /// carrying it to the surface: the free-surface particles that carry `P = 0` sit Δx/2 below
+    /// the surface too, so the two offsets cancel in the buoyancy of a floating body; on a
+    /// vertical wall the force is that of a depth shortened by Δx/2 (docs/theory.md §12).
+    pub fn measure_loads(&mut self, particles: &Particles<D>) {
+        let n_wall = particles.walls().len();
+        let p = particles;
+        for (k, body) in self.list.iter_mut().enumerate() {
+            let c = body.origin + body.next.offset;
+            let element = |i: usize| -> Option<(Vector<D>, Vector<D>)> {
+                if p.body[i] as usize != k || p.area[i] == 0.0 {
+                    return None;
+                }
+                let f = p.normal[i] * (-p.area[i] * p.pressure[i]);
+                Some((p.position_star[i] - c, f))
+            };
+            let mut force = Vector::<D>::zeros();
+            for d in 0..D {
+                force[d] = sum_by(n_wall, |i| element(i).map_or(0.0, |(_, f)| f[d]));
+            }
+            let moment = sum_by(n_wall, |i| element(i).map_or(0.0, |(q, f)| cross(&q, &f)));
+            body.load = Load { force, moment };
+        }
+    }
+
+    /// One sub-iteration of the floating-body coupling (eq. 12.4): each floating body's
+    /// acceleration from its load, `Ẍ = F/m + g`, `θ̈ = M/I_G` on its free degrees of freedom,
+    /// relaxed by Aitken's Δ²; `next` velocity and pose are re-predicted with it, and the
+    /// boundary `U` and `U̇` rewritten (positions stay at the predicted `r*`). Returns whether
+    /// every floating body has converged (then nothing was changed).
+    pub fn relax_floating(
+        &mut self,
+        gravity: Vector<D>,
+        dt: Real,
+        particles: &mut Particles<D>,
+    ) -> bool {
+        let tol = self.coupling.tolerance * gravity.norm().max(1.0);
+        let mut converged = true;
+        for body in &mut self.list {
+            let Motion::Floating(f) = body.motion else {
+                continue;
+            };
+            let radius = (f.inertia / f.mass).sqrt();
+            let target_lin = body.load.force / f.mass + gravity;
+            let target = [
+                target_lin[0],
+                target_lin[D - 1],
+                body.load.moment / f.inertia * radius,
+            ];
+            let now = [
+                body.next.acceleration[0],
+                body.next.acceleration[D - 1],
+                body.next.angular_acceleration * radius,
+            ];
+            let residual: [Real; 3] =
+                std::array::from_fn(|c| if f.free[c] { target[c] - now[c] } else { 0.0 });
+            let norm = residual.iter().map(|r| r * r).sum::<Real>().sqrt();
+            if norm <= tol {
+                continue;
+            }
+            converged = false;
+            let a = &mut body.aitken;
+            if let Some(last) = a.last {
+                let diff: [Real; 3] = std::array::from_fn(|c| residual[c] - last[c]);
+                let dd: Real = diff.iter().map(|d| d * d).sum();
+                if dd > 0.0 {
+                    let num: Real = last.iter().zip(&diff).map(|(l, d)| l * d).sum();
+                    a.omega = (-a.omega * num / dd).clamp(-2.0, 2.0);
+                }
+            } else {
+                a.omega = a.omega.abs().clamp(0.05, 1.0);
+            }
+            a.last = Some(residual);
+            let new: [Real; 3] = std::array::from_fn(|c| now[c] + a.omega * residual[c]);
+            let s = body.state;
+            let n = &mut body.next;
+            n.acceleration[0] = new[0];
+            n.acceleration[D - 1] = new[1];
+            n.angular_acceleration = new[2] / radius;
+            n.velocity = s.velocity + n.acceleration * dt;
+            n.angular_velocity = s.angular_velocity + n.angular_acceleration * dt;
+        }
+        if !converged {
+            self.write_kinematics(particles, false);
+        }
+        converged
+    }
+
+    /// S8: the bodies take their `t^{n+1}` state; floating bodies integrate
+    /// `X^{n+1} = X^n + Δt (Ẋ^n + Ẋ^{n+1})/2` (and likewise `θ`), and every boundary particle
+    /// is put at its final pose with its velocity.
+    pub fn advance(&mut self, dt: Real, particles: &mut Particles<D>) {
+        let mut moved = false;
+        for body in &mut self.list {
+            if let Motion::Floating(_) = body.motion {
+                let (s, n) = (body.state, &mut body.next);
+                n.offset = s.offset + (s.velocity + n.velocity) * (0.5 * dt);
+                n.angle = s.angle + 0.5 * dt * (s.angular_velocity + n.angular_velocity);
+            }
+            moved |= !matches!(body.motion, Motion::Fixed);
+            body.state = body.next;
+        }
+        let b = particles.boundary();
+        if moved {
+            self.write_kinematics(particles, true);
+        }
+        let (star, pos) = (
+            &particles.position_star[b.clone()],
+            &mut particles.position[b.clone()],
+        );
+        pos.copy_from_slice(star);
+        let (vstar, vel) = (&particles.velocity_star[b.clone()], &mut particles.velocity[b]);
+        vel.copy_from_slice(vstar);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rotation_kinematics_match_finite_differences() {
+        let origin = Vector::<2>::new(0.1, -0.2);
+        let r0 = Vector::<2>::new(0.5, 0.3);
+        let n0 = Vector::<2>::new(1.0, 0.0);
+        let pose: PoseFn<2> = Arc::new(|t: Real| Pose {
+            offset: Vector::<2>::new(0.05 * (2.0 * t).sin(), 0.02 * t * t),
+            angle: 0.3 * (3.0 * t).sin(),
+        });
+        let at = |t: Real| point_kinematics(&origin, &prescribed_state(&pose, t), &r0, &n0);
+        let (t, h) = (0.4, 1e-3);
+        let [r, u, a, n] = at(t);
+        let [rm, um, _, _] = at(t - h);
+        let [rp, up, _, _] = at(t + h);
+        assert!(((rp - rm) / (2.0 * h) - u).norm() < 1e-5, "U");
+        assert!(((up - um) / (2.0 * h) - a).norm() < 1e-4, "U̇");
+        assert!(((r - origin - pose(t).offset).norm() - (r0 - origin).norm()).abs() < 1e-12);
+        assert!((n.norm() - 1.0).abs() < 1e-12);
+        assert!((n - rotate(&n0, pose(t).angle)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn counter_clockwise_rotation_and_moment_sign() {
+        let v = rotate(&Vector::<2>::new(1.0, 0.0), std::f64::consts::FRAC_PI_2);
+        assert!((v - Vector::<2>::new(0.0, 1.0)).norm() < 1e-12);
+        // A force +z applied at +x of the reference point turns the body counter-clockwise.
+        assert!(cross(&Vector::<2>::new(1.0, 0.0), &Vector::<2>::new(0.0, 1.0)) > 0.0);
+    }
+}
