@@ -1,6 +1,7 @@
 //! Case files (TOML): the schema with its defaults and units, loading with errors that name the
 //! file, line and field, and the translation into the library's geometry and parameters.
 
+use crate::structures::{BodySetup, DampingSpec, StructureSpec, TankMotionSpec, WavemakerSpec};
 use isph::boundary::Collision;
 use isph::free_surface::FreeSurface;
 use isph::math::{Real, Vector};
@@ -15,9 +16,6 @@ use isph::simulation::{FailurePolicy, Method, OperatorDensity, Params, Simulatio
 use isph::stabilization::Stabilization;
 use isph::time_step::TimeStepParams;
 use isph::turbulence::Turbulence;
-use crate::structures::{
-    BodySetup, DampingSpec, StructureSpec, TankMotionSpec, WavemakerSpec,
-};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -67,9 +65,9 @@ pub struct Case {
     /// Structures (fixed, prescribed or floating).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub structure: Vec<StructureSpec>,
-    /// A damping zone for wave absorption.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub damping: Option<DampingSpec>,
+    /// Damping zones for wave absorption.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub damping: Vec<DampingSpec>,
     /// Folder of the case file: motion tables are read relative to it (not a case key).
     #[serde(skip)]
     pub base_dir: PathBuf,
@@ -624,7 +622,7 @@ impl Case {
             },
             reorder_interval: self.method.reorder_interval,
             spill_height: tank.max[D - 1],
-            damping: flume.damping,
+            damping: flume.damping.clone(),
             domain,
         };
         let mut probes = Vec::new();
@@ -675,7 +673,7 @@ impl Case {
     pub fn simulation(&self) -> Result<(Simulation<2>, Resolved<2>), String> {
         let resolved = self.resolve::<2>()?;
         let particles = isph::setup::build(&resolved.geometry, self.fluid.density);
-        let sim = Simulation::new(resolved.params, particles)
+        let sim = Simulation::new(resolved.params.clone(), particles)
             .with_bodies(resolved.flume.bodies.clone());
         Ok((sim, resolved))
     }

@@ -206,7 +206,7 @@ fn all_dofs() -> Vec<Dof> {
     vec![Dof::Surge, Dof::Heave, Dof::Roll]
 }
 
-/// `[damping]`: a damping zone for wave absorption (docs/theory.md eq. 12.5).
+/// `[[damping]]`: a damping zone for wave absorption (docs/theory.md eq. 12.5).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DampingSpec {
@@ -277,8 +277,8 @@ pub struct BodySetup {
     pub solids: Vec<SolidSpec>,
     /// The rigid bodies.
     pub bodies: Vec<RigidBody<2>>,
-    /// Damping zone.
-    pub damping: Option<DampingZone>,
+    /// Damping zones.
+    pub damping: Vec<DampingZone>,
     /// Largest paddle excursion behind its rest position [m].
     pub back_travel: Real,
     /// Largest displacement of any tank point over the run [m] (sloshing), which widens the
@@ -413,11 +413,7 @@ pub fn resolve(case: &Case, case_file: &Path) -> Result<BodySetup, String> {
             body: bodies.len() as u16,
             back_travel,
         });
-        bodies.push(RigidBody::new(
-            "paddle",
-            origin,
-            Motion::Prescribed(pose),
-        ));
+        bodies.push(RigidBody::new("paddle", origin, Motion::Prescribed(pose)));
     }
     let mut solids = Vec::new();
     for s in &case.structure {
@@ -449,11 +445,15 @@ pub fn resolve(case: &Case, case_file: &Path) -> Result<BodySetup, String> {
         });
         bodies.push(RigidBody::new(s.name.clone(), origin, motion));
     }
-    let damping = case.damping.as_ref().map(|d| DampingZone {
-        start: d.start,
-        end: d.end,
-        strength: d.strength,
-    });
+    let damping = case
+        .damping
+        .iter()
+        .map(|d| DampingZone {
+            start: d.start,
+            end: d.end,
+            strength: d.strength,
+        })
+        .collect();
     Ok(BodySetup {
         paddle,
         solids,
@@ -501,22 +501,25 @@ fn rigid_pose(m: &RigidMotionSpec, case_file: &Path) -> Result<PoseFn<2>, String
 
 /// Range checks of the flume part of a case; `fail(field, message)` builds the error with the
 /// field's line.
-pub fn validate(
-    case: &Case,
-    fail: &dyn Fn(&str, String) -> CaseError,
-) -> Result<(), CaseError> {
+pub fn validate(case: &Case, fail: &dyn Fn(&str, String) -> CaseError) -> Result<(), CaseError> {
     let dx = case.particles.spacing;
     let (tmin, tmax) = (&case.tank.min, &case.tank.max);
     let finite_positive = |field: &str, v: Real| {
         if v.is_finite() && v > 0.0 {
             Ok(())
         } else {
-            Err(fail(field, format!("must be a positive finite number, got {v}")))
+            Err(fail(
+                field,
+                format!("must be a positive finite number, got {v}"),
+            ))
         }
     };
     let point = |field: &str, v: &[Real]| {
         if v.len() != 2 || v.iter().any(|x| !x.is_finite()) {
-            Err(fail(field, format!("must be 2 finite numbers [x, z], got {v:?}")))
+            Err(fail(
+                field,
+                format!("must be 2 finite numbers [x, z], got {v:?}"),
+            ))
         } else {
             Ok(())
         }
@@ -527,13 +530,19 @@ pub fn validate(
             if !(d > 0.0 && d <= tmax[1] - tmin[1]) {
                 return Err(fail(
                     "wavemaker.depth",
-                    format!("must lie in (0, {}] m (the tank height), got {d}", tmax[1] - tmin[1]),
+                    format!(
+                        "must lie in (0, {}] m (the tank height), got {d}",
+                        tmax[1] - tmin[1]
+                    ),
                 ));
             }
         }
         if let Some(l) = w.hinge_height {
             if w.kind != PaddleType::Flap {
-                return Err(fail("wavemaker.hinge_height", "is only for type = \"flap\"".into()));
+                return Err(fail(
+                    "wavemaker.hinge_height",
+                    "is only for type = \"flap\"".into(),
+                ));
             }
             if !(l.is_finite() && l >= 0.0 && l < depth) {
                 return Err(fail(
@@ -552,9 +561,7 @@ pub fn validate(
                 finite_positive("wavemaker.motion.regular.height", *height)?;
                 match (period, wavelength) {
                     (Some(t), None) => finite_positive("wavemaker.motion.regular.period", *t)?,
-                    (None, Some(l)) => {
-                        finite_positive("wavemaker.motion.regular.wavelength", *l)?
-                    }
+                    (None, Some(l)) => finite_positive("wavemaker.motion.regular.wavelength", *l)?,
                     _ => {
                         return Err(fail(
                             "wavemaker.motion.regular",
@@ -571,7 +578,10 @@ pub fn validate(
                 if *height > 0.78 * depth {
                     return Err(fail(
                         "wavemaker.motion.regular.height",
-                        format!("must be below the breaking limit 0.78 h = {} m, got {height}", 0.78 * depth),
+                        format!(
+                            "must be below the breaking limit 0.78 h = {} m, got {height}",
+                            0.78 * depth
+                        ),
                     ));
                 }
             }
@@ -585,7 +595,10 @@ pub fn validate(
                 if !(height.is_finite() && *height > 0.0 && *height <= 0.6 * depth) {
                     return Err(fail(
                         "wavemaker.motion.solitary.height",
-                        format!("must lie in (0, 0.6 h] = (0, {}] m, got {height}", 0.6 * depth),
+                        format!(
+                            "must lie in (0, 0.6 h] = (0, {}] m, got {height}",
+                            0.6 * depth
+                        ),
                     ));
                 }
             }
@@ -595,7 +608,10 @@ pub fn validate(
                 ramp_periods,
             } => {
                 if !amplitude.is_finite() {
-                    return Err(fail("wavemaker.motion.sinusoidal.amplitude", "must be finite".into()));
+                    return Err(fail(
+                        "wavemaker.motion.sinusoidal.amplitude",
+                        "must be finite".into(),
+                    ));
                 }
                 finite_positive("wavemaker.motion.sinusoidal.period", *period)?;
                 if !(ramp_periods.is_finite() && *ramp_periods >= 0.0) {
@@ -623,14 +639,19 @@ pub fn validate(
     for (k, s) in case.structure.iter().enumerate() {
         let field = |f: &str| format!("structure.{k}.{f}");
         let ok = !s.name.is_empty()
-            && s.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+            && s.name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
             && s.name != "tank"
             && s.name != "paddle";
         if !ok {
             return Err(fail(&field("name"), format!("structure names must be non-empty letters, digits, '_' or '-', not `tank` or `paddle`; got {:?}", s.name)));
         }
         if case.structure[..k].iter().any(|o| o.name == s.name) {
-            return Err(fail(&field("name"), format!("structure name {:?} is used twice", s.name)));
+            return Err(fail(
+                &field("name"),
+                format!("structure name {:?} is used twice", s.name),
+            ));
         }
         match (&s.rectangle, &s.polygon) {
             (Some(r), None) => {
@@ -645,15 +666,18 @@ pub fn validate(
             _ => {
                 return Err(fail(
                     &format!("structure.{k}"),
-                    "give exactly one of `rectangle = { min, max }` and `polygon = [[x, z], …]`".into(),
+                    "give exactly one of `rectangle = { min, max }` and `polygon = [[x, z], …]`"
+                        .into(),
                 ))
             }
         }
         let shape = s.shape();
-        let which = if s.rectangle.is_some() { "rectangle" } else { "polygon" };
-        shape
-            .validate()
-            .map_err(|e| fail(&field(which), e))?;
+        let which = if s.rectangle.is_some() {
+            "rectangle"
+        } else {
+            "polygon"
+        };
+        shape.validate().map_err(|e| fail(&field(which), e))?;
         let (lo, hi) = shape_bounds(&shape);
         let tol = 1e-9 * dx;
         if (0..2).any(|c| lo[c] < tmin[c] - tol || hi[c] > tmax[c] + tol) {
@@ -666,7 +690,9 @@ pub fn validate(
                 ),
             ));
         }
-        let thin = (0..2).map(|c| hi[c] - lo[c]).fold(Real::INFINITY, Real::min);
+        let thin = (0..2)
+            .map(|c| hi[c] - lo[c])
+            .fold(Real::INFINITY, Real::min);
         if thin < 2.0 * dx {
             return Err(fail(
                 &field(which),
@@ -697,16 +723,32 @@ pub fn validate(
             }
         }
     }
-    if let Some(d) = &case.damping {
+    for (k, d) in case.damping.iter().enumerate() {
         let inside = |x: Real| x >= tmin[0] && x <= tmax[0];
+        let field = |f: &str| format!("damping.{k}.{f}");
         if !(d.start.is_finite() && inside(d.start)) {
-            return Err(fail("damping.start", format!("must lie in the tank, [{}, {}] m, got {}", tmin[0], tmax[0], d.start)));
+            return Err(fail(
+                &field("start"),
+                format!(
+                    "must lie in the tank, [{}, {}] m, got {}",
+                    tmin[0], tmax[0], d.start
+                ),
+            ));
         }
         if !(d.end.is_finite() && inside(d.end)) || (d.end - d.start).abs() < dx {
-            return Err(fail("damping.end", format!("must lie in the tank, [{}, {}] m, at least one spacing from `start`, got {}", tmin[0], tmax[0], d.end)));
+            return Err(fail(
+                &field("end"),
+                format!(
+                    "must lie in the tank, [{}, {}] m, at least one spacing from `start`, got {}",
+                    tmin[0], tmax[0], d.end
+                ),
+            ));
         }
         if !(d.strength > 0.0 && d.strength <= 1000.0) {
-            return Err(fail("damping.strength", format!("must lie in (0, 1000] s⁻¹, got {}", d.strength)));
+            return Err(fail(
+                &field("strength"),
+                format!("must lie in (0, 1000] s⁻¹, got {}", d.strength),
+            ));
         }
     }
     Ok(())
@@ -726,17 +768,29 @@ fn check_rigid(
     {
         if let Some(a) = amplitude {
             if a.len() != 2 || a.iter().any(|x| !x.is_finite()) {
-                return Err(fail(&format!("{field}.sinusoidal.amplitude"), format!("must be 2 finite numbers [x, z] m, got {a:?}")));
+                return Err(fail(
+                    &format!("{field}.sinusoidal.amplitude"),
+                    format!("must be 2 finite numbers [x, z] m, got {a:?}"),
+                ));
             }
         }
         if !angle_amplitude.is_finite() || angle_amplitude.abs() > 1.0 {
-            return Err(fail(&format!("{field}.sinusoidal.angle_amplitude"), format!("must lie in [−1, 1] rad, got {angle_amplitude}")));
+            return Err(fail(
+                &format!("{field}.sinusoidal.angle_amplitude"),
+                format!("must lie in [−1, 1] rad, got {angle_amplitude}"),
+            ));
         }
         if !(period.is_finite() && *period > 0.0) {
-            return Err(fail(&format!("{field}.sinusoidal.period"), format!("must be a positive number of seconds, got {period}")));
+            return Err(fail(
+                &format!("{field}.sinusoidal.period"),
+                format!("must be a positive number of seconds, got {period}"),
+            ));
         }
         if !(ramp_periods.is_finite() && *ramp_periods >= 0.0) {
-            return Err(fail(&format!("{field}.sinusoidal.ramp_periods"), format!("must be ≥ 0, got {ramp_periods}")));
+            return Err(fail(
+                &format!("{field}.sinusoidal.ramp_periods"),
+                format!("must be ≥ 0, got {ramp_periods}"),
+            ));
         }
     }
     Ok(())
@@ -747,7 +801,10 @@ pub fn shape_bounds(shape: &Shape) -> (Vector<2>, Vector<2>) {
     match shape {
         Shape::Rectangle { min, max } => (*min, *max),
         Shape::Polygon { vertices } => vertices.iter().fold(
-            (Vector::<2>::repeat(Real::INFINITY), Vector::<2>::repeat(Real::NEG_INFINITY)),
+            (
+                Vector::<2>::repeat(Real::INFINITY),
+                Vector::<2>::repeat(Real::NEG_INFINITY),
+            ),
             |(lo, hi), v| (lo.inf(v), hi.sup(v)),
         ),
     }

@@ -51,7 +51,7 @@ fn main() {
         },
         reorder_interval: 50,
         spill_height: 1.0,
-        damping: None,
+        damping: Vec::new(),
         domain: Aabb {
             min: Vector::<2>::new(-0.1, -0.1),
             max: Vector::<2>::new(width + 0.1, 2.0),

@@ -261,7 +261,12 @@ impl<const D: usize> Bodies<D> {
     /// Bodies over `particles` (rest positions taken now). `list[0]` is the tank; a list
     /// shorter than the largest body index in `particles` is completed with fixed bodies.
     pub fn new(particles: &Particles<D>, mut list: Vec<RigidBody<D>>) -> Self {
-        let n_bodies = particles.body.iter().map(|&b| b as usize + 1).max().unwrap_or(1);
+        let n_bodies = particles
+            .body
+            .iter()
+            .map(|&b| b as usize + 1)
+            .max()
+            .unwrap_or(1);
         while list.len() < n_bodies {
             let name = if list.is_empty() {
                 "tank".to_string()
@@ -311,7 +316,9 @@ impl<const D: usize> Bodies<D> {
                 Motion::Prescribed(pose) => prescribed_state(pose, t_next),
                 Motion::Floating(_) => RigidState {
                     offset: s.offset + s.velocity * dt + s.acceleration * (0.5 * dt * dt),
-                    angle: s.angle + s.angular_velocity * dt + 0.5 * dt * dt * s.angular_acceleration,
+                    angle: s.angle
+                        + s.angular_velocity * dt
+                        + 0.5 * dt * dt * s.angular_acceleration,
                     velocity: s.velocity + s.acceleration * dt,
                     angular_velocity: s.angular_velocity + s.angular_acceleration * dt,
                     ..s
@@ -353,24 +360,36 @@ impl<const D: usize> Bodies<D> {
     }
 
     /// Pressure force and moment on every body from its wall particles at `r*` (method.md §11;
-    /// eq. 12.2): `F = −Σ_w P_w ΔA_w n_w`, `M = Σ_w (r_w − c) × (−P_w ΔA_w n_w)`, with `c` the
-    /// body's reference point at `t^{n+1}`. Viscous stress is not included.
+    /// eq. 12.2): `F = −Σ_w P_w^s ΔA_w n_w`, `M = Σ_w (r_w^s − c) × (−P_w^s ΔA_w n_w)`, with `c`
+    /// the body's reference point at `t^{n+1}`. Viscous stress is not included.
     ///
-    /// The wall pressure is taken at the wall particle, Δx/2 behind the surface, without
-    /// carrying it to the surface: the free-surface particles that carry `P = 0` sit Δx/2 below
-    /// the surface too, so the two offsets cancel in the buoyancy of a floating body; on a
-    /// vertical wall the force is that of a depth shortened by Δx/2 (docs/theory.md §12).
-    pub fn measure_loads(&mut self, particles: &Particles<D>) {
+    /// A wall particle sits Δx/2 inside the solid, so its pressure is carried to the surface
+    /// element it stands for, `r_w^s = r_w + o_w`, `P_w^s = P_w + ρ0 (g − U̇_w)·o_w`, with
+    /// `o_w = (Δx/2) ΔA_w n_w / Δx^(D−1)` (half a spacing towards each face it covers; exact for
+    /// hydrostatics on lattice-aligned faces). Without it the bottom of a floating box would
+    /// read the pressure half a spacing shallower than its face. Dry wall particles (`wet`
+    /// false: no fluid neighbour, `P = 0` by eq. 6.3) carry no load.
+    pub fn measure_loads(
+        &mut self,
+        particles: &Particles<D>,
+        wet: &[bool],
+        rest_density: Real,
+        gravity: Vector<D>,
+        spacing: Real,
+    ) {
         let n_wall = particles.walls().len();
+        let scale = 0.5 * spacing / spacing.powi(D as i32 - 1);
         let p = particles;
         for (k, body) in self.list.iter_mut().enumerate() {
             let c = body.origin + body.next.offset;
             let element = |i: usize| -> Option<(Vector<D>, Vector<D>)> {
-                if p.body[i] as usize != k || p.area[i] == 0.0 {
+                if p.body[i] as usize != k || p.area[i] == 0.0 || !wet[i] {
                     return None;
                 }
-                let f = p.normal[i] * (-p.area[i] * p.pressure[i]);
-                Some((p.position_star[i] - c, f))
+                let s = p.normal[i] * p.area[i];
+                let o = s * scale;
+                let face = p.pressure[i] + rest_density * (gravity - p.acceleration[i]).dot(&o);
+                Some((p.position_star[i] + o - c, -s * face))
             };
             let mut force = Vector::<D>::zeros();
             for d in 0..D {
@@ -467,7 +486,10 @@ impl<const D: usize> Bodies<D> {
             &mut particles.position[b.clone()],
         );
         pos.copy_from_slice(star);
-        let (vstar, vel) = (&particles.velocity_star[b.clone()], &mut particles.velocity[b]);
+        let (vstar, vel) = (
+            &particles.velocity_star[b.clone()],
+            &mut particles.velocity[b],
+        );
         vel.copy_from_slice(vstar);
     }
 }

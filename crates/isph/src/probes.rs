@@ -257,7 +257,7 @@ mod tests {
             },
             reorder_interval: 0,
             spill_height: 0.6,
-            damping: None,
+            damping: Vec::new(),
             domain: Aabb {
                 min: Vector::<2>::new(-1.0, -1.0),
                 max: Vector::<2>::new(2.0, 2.0),

@@ -129,7 +129,13 @@ fn classify<const D: usize>(
             0.0
         }
     });
-    let partner = std::array::from_fn(|c| if counts(c) { k[c].clamp(-1, n[c]) } else { k[c] });
+    let partner = std::array::from_fn(|c| {
+        if counts(c) {
+            k[c].clamp(-1, n[c])
+        } else {
+            k[c]
+        }
+    });
     let body = match paddle {
         Some(p) if k[0] < 0 && k[v] >= 0 => p.body,
         _ => 0,

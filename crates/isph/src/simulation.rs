@@ -67,7 +67,7 @@ pub struct Method {
 }
 
 /// Physical and numerical parameters of a simulation.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Params<const D: usize> {
     /// Rest density `ρ0` [kg m⁻³].
     pub rest_density: Real,
@@ -96,8 +96,8 @@ pub struct Params<const D: usize> {
     /// spilled over a wall and is removed from the simulation (counted in
     /// [`StepReport::n_removed`]); DualSPHysics likewise excludes particles that leave its domain.
     pub spill_height: Real,
-    /// Damping zone for wave absorption (stage S10), if any.
-    pub damping: Option<DampingZone>,
+    /// Damping zones for wave absorption (stage S10).
+    pub damping: Vec<DampingZone>,
 }
 
 /// What one step did (stage S11 diagnostics).
@@ -322,12 +322,16 @@ impl<const D: usize> Simulation<D> {
         dt: Real,
         ppe: &mut (SolveInfo, bool),
     ) -> Result<(usize, bool), StepError> {
-        let g = self.params.gravity;
+        let (rho0, g, dx) = (
+            self.params.rest_density,
+            self.params.gravity,
+            self.params.spacing,
+        );
         let mut extra = 0;
         loop {
-            self.bodies.measure_loads(&self.particles);
-            if !self.bodies.has_floating()
-                || self.bodies.relax_floating(g, dt, &mut self.particles)
+            self.bodies
+                .measure_loads(&self.particles, &self.scratch.assembly.wet, rho0, g, dx);
+            if !self.bodies.has_floating() || self.bodies.relax_floating(g, dt, &mut self.particles)
             {
                 return Ok((extra, true));
             }
@@ -346,7 +350,7 @@ impl<const D: usize> Simulation<D> {
 
     /// S10: the damping zone relaxes fluid velocities (eq. 12.5).
     fn damp(&mut self, dt: Real) {
-        if let Some(zone) = &self.params.damping {
+        for zone in &self.params.damping {
             let f = self.particles.fluid();
             zone.apply(
                 dt,
