@@ -227,6 +227,11 @@ impl Outputs {
         let density: Vec<f64> = p.density[range.clone()].to_vec();
         let kind: Vec<i32> = range.clone().map(|i| p.kind(i).code()).collect();
         let surface: Vec<u8> = range.clone().map(|i| u8::from(p.free_surface[i])).collect();
+        let n_boundary = p.boundary().len();
+        let body: Vec<i32> = range
+            .clone()
+            .map(|i| if i < n_boundary { i32::from(p.body[i]) } else { -1 })
+            .collect();
         let id: Vec<u64> = p.id[range].to_vec();
         let path = self.dir.join(name);
         write_vtu(
@@ -251,6 +256,10 @@ impl Outputs {
                 PointArray::I32 {
                     name: "kind",
                     data: &kind,
+                },
+                PointArray::I32 {
+                    name: "body",
+                    data: &body,
                 },
                 PointArray::U8 {
                     name: "free_surface",

@@ -209,3 +209,177 @@ fn bad_structures_are_rejected() {
         assert!(err.starts_with("s.toml:"), "{err}");
     }
 }
+
+/// Time series of a probe over `[from, to]`, sampled every 0.01 s while stepping.
+fn gauge_series(
+    sim: &mut isph::simulation::Simulation<2>,
+    probes: &[(String, isph::probes::Probe<2>)],
+    end: Real,
+    from: Real,
+) -> Vec<(Real, Vec<Real>)> {
+    let mut rows = Vec::new();
+    let mut next = 0.0;
+    while sim.time < end {
+        sim.step().unwrap_or_else(|e| panic!("{e}"));
+        if sim.time >= next {
+            next += 0.01;
+            if sim.time >= from {
+                rows.push((sim.time, probes.iter().map(|(_, p)| p.sample(sim)).collect()));
+            }
+        }
+    }
+    rows
+}
+
+#[test]
+fn piston_generates_the_biesel_wave_height() {
+    // kh = 1.0 in h = 0.3 m (T = 1.259 s, L = 1.885 m), H = 0.045 m at Δx = 0.03 m (h/Δx = 10,
+    // H/Δx = 1.5): the coarse version of `isph validate wavemaker_biesel`.
+    let (h, kh, height, dx) = (0.3, 1.0, 0.045, 0.03);
+    let k: Real = kh / h;
+    let omega = (G * k * kh.tanh()).sqrt();
+    let (period, wavelength) = (2.0 * std::f64::consts::PI / omega, 2.0 * std::f64::consts::PI / k);
+    let cg = isph::waves::group_velocity(k, h, G);
+    let x0 = 1.0;
+    let length = ((x0 + 2.75 * wavelength) / dx).ceil() * dx;
+    let end = 2.0 * period + (x0 + wavelength) / cg + 3.0 * period;
+    let text = format!(
+        r#"
+dimension = 2
+end_time = {end}
+[particles]
+spacing = {dx}
+[tank]
+min = [0.0, 0.0]
+max = [{length}, 0.6]
+[[fluid_region]]
+min = [0.0, 0.0]
+max = [{length}, {h}]
+[wavemaker]
+type = "piston"
+motion = {{ regular = {{ height = {height}, period = {period}, ramp_periods = 2.0 }} }}
+[[damping]]
+start = {zone}
+end = {length}
+[time]
+velocity_scale = 2.0
+[output]
+vtk = false
+[[probes.elevation]]
+name = "g0"
+x = [{x0}]
+[[probes.elevation]]
+name = "g3"
+x = [{x3}]
+"#,
+        zone = x0 + 1.25 * wavelength,
+        x3 = x0 + wavelength,
+    );
+    let loaded = parse(&text, Path::new("piston.toml"));
+    let (mut sim, resolved) = loaded.case.simulation().unwrap();
+    let rows = gauge_series(&mut sim, &resolved.probes, end, end - 3.0 * period);
+    let t: Vec<Real> = rows.iter().map(|r| r.0).collect();
+    let measured = |k: usize| {
+        let eta: Vec<Real> = rows.iter().map(|r| r.1[k]).collect();
+        2.0 * isph::waves::harmonic_amplitude(&t, &eta, omega).0
+    };
+    let (h0, h3) = (measured(0), measured(1));
+    // Tolerance 15 %: first-order (Biesel) theory at H/L = 0.024, and at this coarse
+    // resolution (H/Δx = 1.5) the numerical dissipation of SPH; the full-resolution check is
+    // `isph validate wavemaker_biesel` (±10 %).
+    assert!(
+        (h0 - height).abs() < 0.15 * height,
+        "wave height at x = {x0} m: {h0} m, target {height} m"
+    );
+    // Decay along one wavelength: below 25 % at this resolution.
+    assert!(h3 > 0.75 * h0, "height {h3} m one wavelength further (at g0: {h0} m)");
+}
+
+#[test]
+fn light_floating_box_settles_stably_at_its_draft() {
+    // Box 0.3 m × 0.2 m of density 500 kg/m³ (mass 30 kg/m, added mass in heave larger),
+    // released 0.04 m below its equilibrium draft, heave only, Δx = 0.02 m.
+    let text = r#"
+dimension = 2
+end_time = 2.5
+[particles]
+spacing = 0.02
+[tank]
+min = [0.0, 0.0]
+max = [3.0, 0.8]
+[[fluid_region]]
+min = [0.0, 0.0]
+max = [3.0, 0.4]
+[[structure]]
+name = "box"
+rectangle = { min = [1.36, 0.26], max = [1.66, 0.46] }
+motion = { floating = { density = 500.0, free = ["heave"] } }
+[[damping]]
+start = 1.0
+end = 0.0
+[[damping]]
+start = 2.0
+end = 3.0
+[time]
+velocity_scale = 2.0
+[output]
+vtk = false
+"#;
+    let loaded = parse(text, Path::new("float.toml"));
+    let (mut sim, _) = loaded.case.simulation().unwrap();
+    let mut z = Vec::new();
+    while sim.time < 2.5 {
+        let r = sim.step().unwrap_or_else(|e| panic!("{e}"));
+        assert!(r.coupling_converged, "coupling failed at t = {}", sim.time);
+        z.push((sim.time, sim.bodies.list[1].reference_point()[1]));
+    }
+    // Archimedes: draft d = 0.1 m; the water level after release is
+    // (3·0.4 − 0.3·0.14 + 0.3·d)/3 and the box centre sits at level − d + 0.1. The free-surface
+    // condition lowers the hydrostatic field by ρ0 g Δx/2, so the box settles Δx/2 deeper
+    // (docs/theory.md §12.2): tolerance 0.75 Δx around the Archimedes position.
+    let level = (3.0 * 0.4 - 0.3 * 0.14 + 0.3 * 0.1) / 3.0;
+    let z_eq = level - 0.1 + 0.1;
+    let late: Vec<Real> = z.iter().filter(|(t, _)| *t > 1.5).map(|(_, z)| *z).collect();
+    let mean = late.iter().sum::<Real>() / late.len() as Real;
+    assert!((mean - z_eq).abs() < 0.75 * 0.02, "mean heave position {mean} m, Archimedes {z_eq} m");
+    // The oscillation decays: the late excursion about the mean is under half the release
+    // offset of 0.04 m.
+    let swing = late.iter().map(|z| (z - mean).abs()).fold(0.0, Real::max);
+    assert!(swing < 0.02, "late heave excursion {swing} m");
+}
+
+#[test]
+fn solitary_wave_keeps_its_celerity() {
+    // The shipped case at Δx = 0.03 m, gauges at 2 and 5 m.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../cases/solitary_wave_wall_2d.toml");
+    let mut loaded = case::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    loaded.case.particles.spacing = 0.03;
+    let (mut sim, resolved) = loaded.case.simulation().unwrap();
+    let names: Vec<&str> = resolved.probes.iter().map(|(n, _)| n.as_str()).collect();
+    let (i2, i5) = (
+        names.iter().position(|n| *n == "g2").unwrap(),
+        names.iter().position(|n| *n == "g5").unwrap(),
+    );
+    let rows = gauge_series(&mut sim, &resolved.probes, 4.4, 0.0);
+    let peak = |k: usize| {
+        rows.iter()
+            .map(|r| (r.0, r.1[k]))
+            .fold((0.0, Real::NEG_INFINITY), |a, b| if b.1 > a.1 { b } else { a })
+    };
+    let ((t2, e2), (t5, _)) = (peak(i2), peak(i5));
+    let (h, height) = (0.3, 0.09);
+    let celerity = 3.0 / (t5 - t2);
+    let theory = (G * (h + height)).sqrt();
+    // Tolerance 5 %: the Rayleigh–Boussinesq celerity √(g(h + H)) at H/h = 0.3, and the 0.01 s
+    // sampling of the peaks (0.3 % of the 1.5 s travel).
+    assert!(
+        (celerity - theory).abs() < 0.05 * theory,
+        "celerity {celerity} m/s, theory {theory} m/s"
+    );
+    // Amplitude at 2 m: within −20 % of the target at this resolution (H/Δx = 3).
+    let amplitude = e2 - h;
+    assert!(
+        amplitude > 0.8 * height && amplitude < 1.05 * height,
+        "amplitude {amplitude} m at x = 2 m, target {height} m"
+    );
+}
