@@ -308,12 +308,12 @@ pub struct ProbeSpecs {
 pub struct PressureProbe {
     /// Column name in `probes.csv`.
     pub name: String,
-    /// Point [m]; inside the tank (faces included). A point on a tank face is a wall sensor,
-    /// read from the wall particles (docs/theory.md eq. 9.1b); elsewhere the pressure is
-    /// interpolated from the fluid particles (eq. 9.1).
+    /// Point [m]; inside the tank (faces included). A point on a tank face or on the surface of
+    /// a fixed structure is a wall sensor, read from the wall particles (docs/theory.md
+    /// eq. 9.1b); elsewhere the pressure is interpolated from the fluid particles (eq. 9.1).
     pub position: Vec<Real>,
     /// Size of a wall sensor (diameter or side) [m], ≥ 0; the reading is the mean over it.
-    /// Only for a point on a tank face. Default 0 (a point).
+    /// Only for a wall sensor. Default 0 (a point).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sensor_size: Option<Real>,
 }
@@ -628,7 +628,7 @@ impl Case {
         let mut probes = Vec::new();
         for p in &self.probes.pressure {
             let position = vector::<D>(&p.position);
-            let probe = if p.on_wall(&self.tank.min, &self.tank.max) {
+            let probe = if self.is_wall_sensor(p) {
                 Probe::WallPressure {
                     position,
                     size: p.sensor_size.unwrap_or(0.0),
@@ -666,6 +666,23 @@ impl Case {
             probes,
             output_interval: self.output_interval(),
             flume,
+        })
+    }
+
+    /// Whether a pressure probe is a wall sensor: on a tank face, or on the surface of a fixed
+    /// structure (within 10⁻⁶ Δx).
+    pub fn is_wall_sensor(&self, p: &PressureProbe) -> bool {
+        if p.on_wall(&self.tank.min, &self.tank.max) {
+            return true;
+        }
+        let (Some(x), Some(z)) = (p.position.first(), p.position.get(self.dimension - 1)) else {
+            return false;
+        };
+        let at = Vector::<2>::new(*x, *z);
+        self.structure.iter().any(|s| {
+            matches!(s.motion, crate::structures::StructureMotion::Fixed)
+                && isph::solids::distance_to_boundary(&s.shape(), &at)
+                    <= 1e-6 * self.particles.spacing
         })
     }
 

@@ -187,11 +187,11 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
             ));
         }
         if let Some(a) = p.sensor_size {
-            if !p.on_wall(&c.tank.min, &c.tank.max) {
+            if !c.is_wall_sensor(p) {
                 return Err(fail(
                     &format!("{field}.sensor_size"),
                     "is only allowed for a wall sensor, a probe whose position lies on a tank \
-                     face"
+                     face or on the surface of a fixed structure"
                         .into(),
                 ));
             }

@@ -230,7 +230,13 @@ impl Outputs {
         let n_boundary = p.boundary().len();
         let body: Vec<i32> = range
             .clone()
-            .map(|i| if i < n_boundary { i32::from(p.body[i]) } else { -1 })
+            .map(|i| {
+                if i < n_boundary {
+                    i32::from(p.body[i])
+                } else {
+                    -1
+                }
+            })
             .collect();
         let id: Vec<u64> = p.id[range].to_vec();
         let path = self.dir.join(name);

@@ -224,7 +224,10 @@ fn gauge_series(
         if sim.time >= next {
             next += 0.01;
             if sim.time >= from {
-                rows.push((sim.time, probes.iter().map(|(_, p)| p.sample(sim)).collect()));
+                rows.push((
+                    sim.time,
+                    probes.iter().map(|(_, p)| p.sample(sim)).collect(),
+                ));
             }
         }
     }
@@ -238,7 +241,10 @@ fn piston_generates_the_biesel_wave_height() {
     let (h, kh, height, dx) = (0.3, 1.0, 0.045, 0.03);
     let k: Real = kh / h;
     let omega = (G * k * kh.tanh()).sqrt();
-    let (period, wavelength) = (2.0 * std::f64::consts::PI / omega, 2.0 * std::f64::consts::PI / k);
+    let (period, wavelength) = (
+        2.0 * std::f64::consts::PI / omega,
+        2.0 * std::f64::consts::PI / k,
+    );
     let cg = isph::waves::group_velocity(k, h, G);
     let x0 = 1.0;
     let length = ((x0 + 2.75 * wavelength) / dx).ceil() * dx;
@@ -292,7 +298,10 @@ x = [{x3}]
         "wave height at x = {x0} m: {h0} m, target {height} m"
     );
     // Decay along one wavelength: below 25 % at this resolution.
-    assert!(h3 > 0.75 * h0, "height {h3} m one wavelength further (at g0: {h0} m)");
+    assert!(
+        h3 > 0.75 * h0,
+        "height {h3} m one wavelength further (at g0: {h0} m)"
+    );
 }
 
 #[test]
@@ -339,9 +348,16 @@ vtk = false
     // (docs/theory.md §12.2): tolerance 0.75 Δx around the Archimedes position.
     let level = (3.0 * 0.4 - 0.3 * 0.14 + 0.3 * 0.1) / 3.0;
     let z_eq = level - 0.1 + 0.1;
-    let late: Vec<Real> = z.iter().filter(|(t, _)| *t > 1.5).map(|(_, z)| *z).collect();
+    let late: Vec<Real> = z
+        .iter()
+        .filter(|(t, _)| *t > 1.5)
+        .map(|(_, z)| *z)
+        .collect();
     let mean = late.iter().sum::<Real>() / late.len() as Real;
-    assert!((mean - z_eq).abs() < 0.75 * 0.02, "mean heave position {mean} m, Archimedes {z_eq} m");
+    assert!(
+        (mean - z_eq).abs() < 0.75 * 0.02,
+        "mean heave position {mean} m, Archimedes {z_eq} m"
+    );
     // The oscillation decays: the late excursion about the mean is under half the release
     // offset of 0.04 m.
     let swing = late.iter().map(|z| (z - mean).abs()).fold(0.0, Real::max);
@@ -364,7 +380,10 @@ fn solitary_wave_keeps_its_celerity() {
     let peak = |k: usize| {
         rows.iter()
             .map(|r| (r.0, r.1[k]))
-            .fold((0.0, Real::NEG_INFINITY), |a, b| if b.1 > a.1 { b } else { a })
+            .fold(
+                (0.0, Real::NEG_INFINITY),
+                |a, b| if b.1 > a.1 { b } else { a },
+            )
     };
     let ((t2, e2), (t5, _)) = (peak(i2), peak(i5));
     let (h, height) = (0.3, 0.09);
@@ -382,4 +401,56 @@ fn solitary_wave_keeps_its_celerity() {
         amplitude > 0.8 * height && amplitude < 1.05 * height,
         "amplitude {amplitude} m at x = 2 m, target {height} m"
     );
+}
+
+#[test]
+fn a_shaken_tank_moves_its_water_by_its_wall_force() {
+    // Sloshing tank (1.2 m × 0.4 m of water, first mode T1 = 1.40 s) shaken with 2 cm amplitude
+    // at a 4 s period, ramped over half a period.
+    let loaded = parse(
+        &still_tank(
+            r#"
+[tank_motion]
+motion = { sinusoidal = { amplitude = [0.02, 0.0], period = 4.0, ramp_periods = 0.5 } }
+"#,
+        ),
+        Path::new("slosh.toml"),
+    );
+    let (mut sim, _) = loaded.case.simulation().unwrap();
+    let mut rows = Vec::new();
+    while sim.time < 2.1 {
+        sim.step().unwrap_or_else(|e| panic!("{e}"));
+        let p = &sim.particles;
+        let mean_u = p.fluid().map(|i| p.velocity[i][0]).sum::<Real>() / p.fluid().len() as Real;
+        rows.push((sim.time, mean_u, sim.bodies.list[0].load.force[0]));
+    }
+    let tank = &sim.bodies.list[0];
+    let omega = 2.0 * std::f64::consts::PI / 4.0;
+    let t = sim.time;
+    // Past the ramp the motion is X = a sin ωt exactly, U = aω cos ωt (central differences).
+    assert!((tank.state.offset[0] - 0.02 * (omega * t).sin()).abs() < 1e-12);
+    assert!((tank.state.velocity[0] - 0.02 * omega * (omega * t).cos()).abs() < 1e-6);
+    // Momentum of the water: M d<u>/dt = −F_x (F_x the water's force on the tank), at
+    // t = 1.6 s where |F_x| is largest (about 68 N/m), from a central difference over ±0.1 s.
+    // Tolerance 10 %: the load is the pressure only (no viscous stress) and the kinematic wall
+    // condition also exchanges momentum.
+    let at = |t: Real| {
+        rows.iter()
+            .min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs()))
+            .unwrap()
+    };
+    let (before, mid, after) = (at(1.5), at(1.6), at(1.7));
+    let mass = RHO * 1.2 * 0.4;
+    let rate = mass * (after.1 - before.1) / (after.0 - before.0);
+    assert!(
+        (rate + mid.2).abs() < 0.1 * mid.2.abs(),
+        "M d<u>/dt = {rate} N/m, −F_x = {} N/m",
+        -mid.2
+    );
+    // No fluid particle is behind the moving walls.
+    let p = &sim.particles;
+    let x_wall = tank.state.offset[0];
+    assert!(p
+        .fluid()
+        .all(|i| p.position[i][0] > x_wall && p.position[i][0] < 1.2 + x_wall));
 }

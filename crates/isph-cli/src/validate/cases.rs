@@ -20,15 +20,24 @@ pub enum CaseId {
     Buchner2002,
     /// Lobovsky et al. (2014) dam break, H = 300 mm, wall pressures S1–S4.
     Lobovsky2014,
+    /// Regular waves from a piston and a flap against Biesel theory (sweep generated in code).
+    WavemakerBiesel,
+    /// Solitary wave against a vertical wall: amplitude, celerity, run-up, wall pressure.
+    SolitaryWaveWall,
+    /// Floating box, free heave decay: equilibrium, period, coupling.
+    FloatingBoxHeave,
 }
 
 impl CaseId {
     /// Every case, in the order they are run.
-    pub const ALL: [CaseId; 4] = [
+    pub const ALL: [CaseId; 7] = [
         CaseId::HydrostaticTank,
         CaseId::MartinMoyce1952,
         CaseId::Buchner2002,
         CaseId::Lobovsky2014,
+        CaseId::WavemakerBiesel,
+        CaseId::SolitaryWaveWall,
+        CaseId::FloatingBoxHeave,
     ];
 
     /// The name on the command line and of the folder `validation/<name>/`.
@@ -38,6 +47,9 @@ impl CaseId {
             CaseId::MartinMoyce1952 => "martin_moyce_1952",
             CaseId::Buchner2002 => "buchner_2002",
             CaseId::Lobovsky2014 => "lobovsky_2014",
+            CaseId::WavemakerBiesel => "wavemaker_biesel",
+            CaseId::SolitaryWaveWall => "solitary_wave_wall",
+            CaseId::FloatingBoxHeave => "floating_box_heave",
         }
     }
 
@@ -51,23 +63,46 @@ impl CaseId {
         CaseId::ALL.map(CaseId::name).join(", ")
     }
 
-    fn text(self) -> &'static str {
-        match self {
-            CaseId::HydrostaticTank => {
-                include_str!("../../../../validation/hydrostatic_tank/case.toml")
-            }
-            CaseId::MartinMoyce1952 => {
-                include_str!("../../../../validation/martin_moyce_1952/case.toml")
-            }
-            CaseId::Buchner2002 => include_str!("../../../../validation/buchner_2002/case.toml"),
-            CaseId::Lobovsky2014 => include_str!("../../../../validation/lobovsky_2014/case.toml"),
-        }
+    /// The embedded case file and its path in the repository; `None` for the case generated in
+    /// code (`wavemaker_biesel`, see `validate::waves`).
+    fn text(self) -> Option<(&'static str, &'static str)> {
+        Some(match self {
+            CaseId::HydrostaticTank => (
+                include_str!("../../../../validation/hydrostatic_tank/case.toml"),
+                "validation/hydrostatic_tank/case.toml",
+            ),
+            CaseId::MartinMoyce1952 => (
+                include_str!("../../../../validation/martin_moyce_1952/case.toml"),
+                "validation/martin_moyce_1952/case.toml",
+            ),
+            CaseId::Buchner2002 => (
+                include_str!("../../../../validation/buchner_2002/case.toml"),
+                "validation/buchner_2002/case.toml",
+            ),
+            CaseId::Lobovsky2014 => (
+                include_str!("../../../../validation/lobovsky_2014/case.toml"),
+                "validation/lobovsky_2014/case.toml",
+            ),
+            CaseId::SolitaryWaveWall => (
+                include_str!("../../../../cases/solitary_wave_wall_2d.toml"),
+                "cases/solitary_wave_wall_2d.toml",
+            ),
+            CaseId::FloatingBoxHeave => (
+                include_str!("../../../../cases/floating_box_heave_2d.toml"),
+                "cases/floating_box_heave_2d.toml",
+            ),
+            CaseId::WavemakerBiesel => return None,
+        })
     }
 
-    /// Loads and checks the embedded case file `validation/<name>/case.toml`.
+    /// Loads and checks the embedded case file (`validation/<name>/case.toml`, or the shipped
+    /// `cases/` file); for `wavemaker_biesel`, every run of the generated sweep is checked and the
+    /// first is returned.
     pub fn load(self) -> Result<LoadedCase> {
-        let file = PathBuf::from(format!("validation/{}/case.toml", self.name()));
-        case::parse(self.text(), &file, self.name())
+        let Some((text, file)) = self.text() else {
+            return super::waves::biesel_load();
+        };
+        case::parse(text, &PathBuf::from(file), self.name())
             .with_context(|| format!("cannot load the validation case {}", self.name()))
     }
 }

@@ -6,9 +6,11 @@
 pub mod ablation;
 pub mod cases;
 pub mod data;
+pub mod floating;
 pub mod metrics;
 pub mod suite;
 pub mod vtu;
+pub mod waves;
 
 use anyhow::{bail, Context, Result};
 use cases::CaseId;

@@ -33,6 +33,9 @@ pub fn run_case(id: CaseId, quick: bool, dir: &Path) -> Result<CaseReport> {
         CaseId::MartinMoyce1952 => martin_moyce(quick, dir),
         CaseId::Buchner2002 => buchner(quick, dir),
         CaseId::Lobovsky2014 => lobovsky(quick, dir),
+        CaseId::WavemakerBiesel => super::waves::wavemaker_biesel(quick, dir),
+        CaseId::SolitaryWaveWall => super::waves::solitary_wave_wall(quick, dir),
+        CaseId::FloatingBoxHeave => super::floating::floating_box_heave(quick, dir),
     }
 }
 
