@@ -671,6 +671,24 @@ pub fn validate(case: &Case, fail: &dyn Fn(&str, String) -> CaseError) -> Result
                 ))
             }
         }
+        if let Some(r) = &s.rectangle {
+            for (corner, v) in [("min", &r.min), ("max", &r.max)] {
+                for c in 0..2 {
+                    let cells = (v[c] - tmin[c]) / dx;
+                    if (cells - cells.round()).abs() > 1e-6 * cells.abs().max(1.0) {
+                        let lo = tmin[c] + cells.floor() * dx;
+                        return Err(fail(
+                            &field(&format!("rectangle.{corner}")),
+                            format!(
+                                "a rectangle's faces must lie on the particle lattice (tank.min + whole spacings of Δx = {dx} m) so that its wall layer is one flat row; component {c} is {} m, the nearest allowed values are {lo} and {} m (use a polygon for off-lattice shapes)",
+                                v[c],
+                                lo + dx
+                            ),
+                        ));
+                    }
+                }
+            }
+        }
         let shape = s.shape();
         let which = if s.rectangle.is_some() {
             "rectangle"

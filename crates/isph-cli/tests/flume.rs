@@ -187,10 +187,11 @@ motion = { table = { file = "paddle.csv" } }
 fn bad_structures_are_rejected() {
     let cases = [
         (
-            "rectangle = { min = [0.5, 0.2], max = [0.51, 0.5] }",
+            "rectangle = { min = [0.5, 0.2], max = [0.52, 0.5] }",
             "2 particle spacings",
         ),
         ("rectangle = { min = [0.5, 0.2], max = [1.5, 0.5] }", "inside the tank"),
+        ("rectangle = { min = [0.5, 0.2], max = [0.7, 0.45] }", "0.44 and 0.46"),
         (
             "polygon = [[0.2, 0.2], [0.6, 0.6], [0.6, 0.2], [0.2, 0.6]]",
             "structure.0.polygon",
@@ -453,4 +454,54 @@ motion = { sinusoidal = { amplitude = [0.02, 0.0], period = 4.0, ramp_periods = 
     assert!(p
         .fluid()
         .all(|i| p.position[i][0] > x_wall && p.position[i][0] < 1.2 + x_wall));
+}
+
+#[test]
+fn a_thin_plate_does_not_leak() {
+    // A dam break (0.4 m × 0.4 m column) against a plate two spacings thick standing on the
+    // floor (x = 0.6–0.64 m, 0.16 m high) and a box with sharp corners further on: water goes
+    // over them, never through them.
+    let text = r#"
+dimension = 2
+end_time = 1.0
+[particles]
+spacing = 0.02
+[tank]
+min = [0.0, 0.0]
+max = [1.6, 0.8]
+[[fluid_region]]
+min = [0.0, 0.0]
+max = [0.4, 0.4]
+[[structure]]
+name = "plate"
+rectangle = { min = [0.6, 0.0], max = [0.64, 0.16] }
+[[structure]]
+name = "block"
+rectangle = { min = [1.0, 0.1], max = [1.2, 0.2] }
+[output]
+vtk = false
+"#;
+    let loaded = parse(text, Path::new("plate.toml"));
+    let (mut sim, _) = loaded.case.simulation().unwrap();
+    let mut over = 0;
+    while sim.time < 1.0 {
+        sim.step().unwrap_or_else(|e| panic!("{e}"));
+        let p = &sim.particles;
+        for i in p.fluid() {
+            let r = p.position[i];
+            assert!(
+                !(r[0] > 0.6 && r[0] < 0.64 && r[1] < 0.16),
+                "fluid particle inside the plate at {r:?}, t = {}",
+                sim.time
+            );
+            assert!(
+                !(r[0] > 1.0 && r[0] < 1.2 && r[1] > 0.1 && r[1] < 0.2),
+                "fluid particle inside the block at {r:?}, t = {}",
+                sim.time
+            );
+        }
+        over = p.fluid().filter(|&i| p.position[i][0] > 0.64).count();
+    }
+    // The water did reach the far side (over the plate), so the check above was exercised.
+    assert!(over > 100, "only {over} particles went over the plate");
 }

@@ -223,6 +223,7 @@ pub fn build<const D: usize>(geometry: &Geometry<D>, rho0: Real) -> Particles<D>
                 .any(|f| (a[c] - f).abs() <= tol && (b[c] - f).abs() <= tol)
         })
     };
+    let tank_walls = walls.len();
     for solid in &geometry.solids {
         let sp = solid_particles(&solid.shape, &lattice, geometry.dummy_layers, |a, b| {
             !on_tank_face(a, b)
@@ -258,6 +259,7 @@ pub fn build<const D: usize>(geometry: &Geometry<D>, rho0: Real) -> Particles<D>
         }
     }
     let in_solid = |p: &Vector<D>| geometry.solids.iter().any(|s| s.shape.contains(&plane(p)));
+    bury_covered_walls(&mut walls, &mut dummies, tank_walls, dx, &in_solid);
     let mut filled = std::collections::HashSet::new();
     let mut fluid = Vec::new();
     for block in &geometry.fluid {
@@ -277,6 +279,66 @@ pub fn build<const D: usize>(geometry: &Geometry<D>, rho0: Real) -> Particles<D>
         });
     }
     Particles::new(rho0 * dx.powi(D as i32), &walls, &dummies, &fluid)
+}
+
+/// Turns the tank wall particles covered by a solid (the floor under a structure standing on
+/// it) into dummies: their fluid side is solid, so as wall rows they would impose a Neumann
+/// condition with a normal pointing into the structure. A tank wall particle `w` (index below
+/// `n_tank_walls`) is covered when the point one spacing along its normal, `r_w + Δx n_w`, is
+/// inside a solid. Each covered particle, and each dummy whose partner was covered, takes the
+/// nearest remaining wall particle as its partner (the dummy pressure condition, eq. 6.5b, holds
+/// for any partner). Rare and set-up only, so a plain search.
+fn bury_covered_walls<const D: usize>(
+    walls: &mut Vec<NewParticle<D>>,
+    dummies: &mut Vec<NewParticle<D>>,
+    n_tank_walls: usize,
+    spacing: Real,
+    in_solid: &dyn Fn(&Vector<D>) -> bool,
+) -> usize {
+    let covered: Vec<bool> = walls
+        .iter()
+        .enumerate()
+        .map(|(i, w)| i < n_tank_walls && in_solid(&(w.position + w.normal * spacing)))
+        .collect();
+    if !covered.iter().any(|&c| c) {
+        return 0;
+    }
+    let mut new_index = vec![u32::MAX; walls.len()];
+    let mut kept = Vec::with_capacity(walls.len());
+    let mut buried = Vec::new();
+    for (i, w) in walls.iter().enumerate() {
+        if covered[i] {
+            buried.push(*w);
+        } else {
+            new_index[i] = kept.len() as u32;
+            kept.push(*w);
+        }
+    }
+    let nearest = |p: &Vector<D>| {
+        kept.iter()
+            .enumerate()
+            .map(|(k, w)| ((w.position - p).norm_squared(), k))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map_or(0, |(_, k)| k as u32)
+    };
+    for d in dummies.iter_mut() {
+        let old = d.wall_partner as usize;
+        d.wall_partner = if covered[old] {
+            nearest(&d.position)
+        } else {
+            new_index[old]
+        };
+    }
+    let n = buried.len();
+    dummies.extend(buried.into_iter().map(|w| NewParticle {
+        kind: ParticleKind::Dummy,
+        normal: Vector::<D>::zeros(),
+        area: 0.0,
+        wall_partner: nearest(&w.position),
+        ..w
+    }));
+    *walls = kept;
+    n
 }
 
 /// Calls `f(k)` for every integer index `lo ≤ k < hi` (row-major, last axis slowest).
