@@ -409,4 +409,50 @@ mod tests {
         assert!((p.normal[corner] - Vector::<2>::new(1.0, 1.0).normalize()).norm() < 1e-12);
         assert!((p.mass - 1000.0 * 0.01).abs() < 1e-12);
     }
+
+    #[test]
+    fn floor_under_a_structure_becomes_dummies_and_the_paddle_splits_the_wall() {
+        let mut g = tank();
+        g.solids.push(SolidSpec {
+            shape: Shape::Rectangle {
+                min: Vector::<2>::new(0.4, 0.0),
+                max: Vector::<2>::new(0.7, 0.3),
+            },
+            body: 2,
+        });
+        g.paddle = Some(PaddleSpec {
+            body: 1,
+            back_travel: 0.15,
+        });
+        let p = build(&g, 1000.0);
+        // No wall particle faces into a solid: one spacing along its normal is fluid side.
+        for w in p.walls() {
+            let ahead = p.position[w] + p.normal[w] * 0.1;
+            let covered = ahead[0] > 0.4 && ahead[0] < 0.7 && ahead[1] > 0.0 && ahead[1] < 0.3;
+            assert!(!covered, "wall particle at {:?} faces the structure", p.position[w]);
+        }
+        // The three floor cells under the block (x = 0.45, 0.55, 0.65) are dummies now, with a
+        // wall partner.
+        let under = p
+            .dummies()
+            .filter(|&d| p.position[d][1] < 0.0 && p.position[d][1] > -0.1)
+            .filter(|&d| p.position[d][0] > 0.4 && p.position[d][0] < 0.7)
+            .count();
+        assert_eq!(under, 3);
+        for d in p.dummies() {
+            assert_eq!(p.kind(p.wall_partner[d] as usize), ParticleKind::Wall);
+        }
+        // Paddle: the min-x wall above the floor is body 1, with normal +x; the floor reaches
+        // back 0.15 m plus four layers behind x = 0.
+        let paddle: Vec<usize> = p.walls().filter(|&w| p.body[w] == 1).collect();
+        assert_eq!(paddle.len(), 6);
+        assert!(paddle.iter().all(|&w| (p.normal[w] - Vector::<2>::new(1.0, 0.0)).norm() < 1e-12));
+        let back = p.walls().map(|w| p.position[w][0]).fold(0.0, Real::min);
+        assert!(back < -0.15 - 0.3, "floor reaches back to {back} m");
+        // Floor walls under the paddle point up, the corner included.
+        assert!(p
+            .walls()
+            .filter(|&w| p.position[w][1] < 0.0 && p.position[w][0] < 0.0)
+            .all(|w| (p.normal[w] - Vector::<2>::new(0.0, 1.0)).norm() < 1e-12));
+    }
 }
