@@ -429,7 +429,11 @@ mod tests {
         for w in p.walls() {
             let ahead = p.position[w] + p.normal[w] * 0.1;
             let covered = ahead[0] > 0.4 && ahead[0] < 0.7 && ahead[1] > 0.0 && ahead[1] < 0.3;
-            assert!(!covered, "wall particle at {:?} faces the structure", p.position[w]);
+            assert!(
+                !covered,
+                "wall particle at {:?} faces the structure",
+                p.position[w]
+            );
         }
         // The three floor cells under the block (x = 0.45, 0.55, 0.65) are dummies now, with a
         // wall partner.
@@ -446,7 +450,9 @@ mod tests {
         // back 0.15 m plus four layers behind x = 0.
         let paddle: Vec<usize> = p.walls().filter(|&w| p.body[w] == 1).collect();
         assert_eq!(paddle.len(), 6);
-        assert!(paddle.iter().all(|&w| (p.normal[w] - Vector::<2>::new(1.0, 0.0)).norm() < 1e-12));
+        assert!(paddle
+            .iter()
+            .all(|&w| (p.normal[w] - Vector::<2>::new(1.0, 0.0)).norm() < 1e-12));
         let back = p.walls().map(|w| p.position[w][0]).fold(0.0, Real::min);
         assert!(back < -0.15 - 0.3, "floor reaches back to {back} m");
         // Floor walls under the paddle point up, the corner included.
