@@ -228,9 +228,18 @@ impl BieselRun {
     }
 }
 
+/// The (kh, H [m], Δx [m]) points of the sweep.
+pub fn biesel_points(quick: bool) -> &'static [(Real, Real, Real)] {
+    if quick {
+        &BIESEL_QUICK
+    } else {
+        &BIESEL_FULL
+    }
+}
+
 /// The runs of the sweep: piston and flap at each (kh, H, Δx).
 pub fn biesel_sweep(quick: bool) -> Vec<BieselRun> {
-    let points: &[(Real, Real, Real)] = if quick { &BIESEL_QUICK } else { &BIESEL_FULL };
+    let points = biesel_points(quick);
     [Paddle::Piston, Paddle::Flap]
         .into_iter()
         .flat_map(|paddle| {
@@ -432,8 +441,9 @@ pub fn wavemaker_biesel(quick: bool, dir: &Path) -> Result<CaseReport> {
             "{} runs{}, h = {BIESEL_DEPTH} m, kh = {}",
             runs.len(),
             if quick { " (quick)" } else { "" },
-            runs.iter()
-                .map(|r| format!("{:.1}", r.kh))
+            biesel_points(quick)
+                .iter()
+                .map(|p| format!("{:.1}", p.0))
                 .collect::<Vec<_>>()
                 .join(", ")
         ),
@@ -472,7 +482,7 @@ fn biesel_run_plot(
     chart(
         &dir.join(format!("g0_{}.png", run.slug())),
         &format!(
-            "Biesel sweep, {}, kh = {:.1} (T = {:.3} s, Δx = {} m): gauge g0 at x = {} m",
+            "Biesel sweep: {}, kh = {:.1}, T = {:.3} s, Δx = {} m, gauge g0 (x = {} m)",
             run.paddle.name(),
             run.kh,
             run.period(),
