@@ -1,6 +1,7 @@
 //! Case validation (every range check, with the field's line) and the `isph check` summary.
 
 use crate::case::{field_line, CaseError, LoadedCase};
+use isph::bodies::Motion;
 use isph::free_surface::FreeSurface;
 use isph::math::Real;
 use isph::pressure::source::Source;
@@ -339,6 +340,33 @@ pub fn summary(loaded: &LoadedCase) -> String {
             .collect::<Vec<_>>()
             .join(", ")
     );
+    for (k, body) in sim.bodies.list.iter().enumerate() {
+        let walls = particles
+            .walls()
+            .filter(|&w| usize::from(particles.body[w]) == k)
+            .count();
+        let what = match &body.motion {
+            Motion::Fixed => "fixed".to_string(),
+            Motion::Prescribed(pose) => {
+                let (mut dx, mut da) = (0.0, 0.0);
+                for k in 0..=1000 {
+                    let q = pose(c.end_time * k as Real / 1000.0);
+                    dx = Real::max(dx, q.offset.norm());
+                    da = Real::max(da, q.angle.abs());
+                }
+                format!("prescribed, largest displacement {dx:.4} m, largest angle {da:.4} rad")
+            }
+            Motion::Floating(f) => format!(
+                "floating, mass {:.3} kg/m, inertia {:.4} kg m about the centre of gravity ({:.4}, {:.4}) m, free [surge, heave, roll] = {:?}",
+                f.mass, f.inertia, body.origin[0], body.origin[1], f.free
+            ),
+        };
+        let _ = writeln!(
+            s,
+            "body        {}: {walls} wall particles, {what}",
+            body.name
+        );
+    }
     s
 }
 
