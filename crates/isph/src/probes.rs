@@ -29,10 +29,12 @@ pub enum Probe<const D: usize> {
         size: Real,
     },
     /// Free-surface elevation [m] (the vertical coordinate of the surface) at a horizontal
-    /// station: the height where the concentration `C(p) = Σ_j V_j W(p − r_j)` of fluid and
-    /// boundary particles first falls below ½ going up from `bottom` (linear interpolation
-    /// between samples `Δx/4` apart). Counting the solid particles makes `C ≈ 1` at the bed, so a
-    /// dry station reads about `bottom`.
+    /// station: the height where the fluid concentration of the open part of the kernel
+    /// support, `C_F(p) = Σ_F V W / (1 − Σ_{W∪D} V W)`, first falls below ½ going up from
+    /// `bottom` (linear interpolation between samples `Δx/4` apart; eq. 9.2). Dividing by the
+    /// open part makes `C_F ≈ 1` in water next to a wall or the bed and ≈ 0 in air next to it,
+    /// so a gauge beside a wall reads the run-up; inside a solid `C_F = 1`, so a gauge over a
+    /// submerged structure reads the surface above it. A dry station reads about `bottom`.
     Elevation {
         /// Horizontal coordinates of the station (the first `D − 1` components; the last is ignored) [m].
         station: Vector<D>,
@@ -154,11 +156,26 @@ fn hat_mean(c: Real, a: Real) -> Real {
     }
 }
 
+/// Fluid concentration of the part of the kernel support not taken by solid (eq. 9.2):
+/// `C_F(p) = Σ_F V W / (1 − Σ_{W∪D} V W)`, and 1 where the solid fills more than three quarters
+/// of the support (inside a wall or a structure, so that a scan from the bed passes through).
 fn concentration<const D: usize>(sim: &Simulation<D>, x: &Vector<D>) -> Real {
     let volume = sim.params.spacing.powi(D as i32);
-    let mut c = 0.0;
-    for_each_near(sim, x, |_, w| c += volume * w);
-    c
+    let fluid = sim.particles.fluid();
+    let (mut c_fluid, mut c_solid) = (0.0, 0.0);
+    for_each_near(sim, x, |j, w| {
+        if fluid.contains(&j) {
+            c_fluid += volume * w;
+        } else {
+            c_solid += volume * w;
+        }
+    });
+    let open = 1.0 - c_solid;
+    if open < 0.25 {
+        1.0
+    } else {
+        (c_fluid / open).min(1.0)
+    }
 }
 
 fn elevation_at<const D: usize>(sim: &Simulation<D>, station: &Vector<D>, bottom: Real) -> Real {
