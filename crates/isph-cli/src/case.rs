@@ -47,6 +47,9 @@ pub struct Case {
     /// PPE solver settings.
     #[serde(default)]
     pub solver: SolverSpec,
+    /// Coupling of floating bodies with the pressure solve.
+    #[serde(default)]
+    pub coupling: CouplingSpec,
     /// Method choices.
     #[serde(default)]
     pub method: MethodSpec,
@@ -182,6 +185,29 @@ impl Default for SolverSpec {
             abs_tol: 1e-9,
             max_iters: 2000,
             on_failure: FailurePolicy::Warn,
+        }
+    }
+}
+
+/// `[coupling]`: floating bodies and the pressure solve (docs/theory.md eq. 12.4).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CouplingSpec {
+    /// Converged when the body acceleration changes by less than this times |g| [-], in
+    /// (0, 0.1]. Default 1e-4.
+    pub tolerance: Real,
+    /// Extra pressure solves per step, in [0, 200]; 0 is the explicit (staggered) coupling: the
+    /// acceleration comes from the load of the one solve, which the predicted motion entered.
+    /// Default 30.
+    pub max_iterations: usize,
+}
+
+impl Default for CouplingSpec {
+    fn default() -> Self {
+        let c = isph::bodies::Coupling::default();
+        Self {
+            tolerance: c.tolerance,
+            max_iterations: c.max_iterations,
         }
     }
 }
@@ -691,7 +717,11 @@ impl Case {
         let resolved = self.resolve::<2>()?;
         let particles = isph::setup::build(&resolved.geometry, self.fluid.density);
         let sim = Simulation::new(resolved.params.clone(), particles)
-            .with_bodies(resolved.flume.bodies.clone());
+            .with_bodies(resolved.flume.bodies.clone())
+            .with_coupling(isph::bodies::Coupling {
+                tolerance: self.coupling.tolerance,
+                max_iterations: self.coupling.max_iterations,
+            });
         Ok((sim, resolved))
     }
 

@@ -243,6 +243,13 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
         }
         names.push((&p.name, format!("{field}.name")));
     }
+    in_range("coupling.tolerance", c.coupling.tolerance, 1e-12, 0.1)?;
+    if c.coupling.max_iterations > 200 {
+        return Err(fail(
+            "coupling.max_iterations",
+            format!("must lie in [0, 200], got {}", c.coupling.max_iterations),
+        ));
+    }
     crate::structures::validate(c, &fail)?;
     if let Err(message) = crate::structures::resolve(c, &c.base_dir.join("case.toml")) {
         let field = if c.wavemaker.is_some() && message.contains(".csv") {

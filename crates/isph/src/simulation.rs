@@ -306,6 +306,12 @@ impl<const D: usize> Simulation<D> {
         })
     }
 
+    /// Sets the floating-body coupling (eq. 12.4).
+    pub fn with_coupling(mut self, coupling: crate::bodies::Coupling) -> Self {
+        self.bodies.coupling = coupling;
+        self
+    }
+
     /// Replaces the rigid bodies (the tank first; see [`Bodies::new`]).
     pub fn with_bodies(mut self, list: Vec<RigidBody<D>>) -> Self {
         self.bodies = Bodies::new(&self.particles, list);
