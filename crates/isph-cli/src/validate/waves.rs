@@ -51,7 +51,7 @@ pub const BIESEL_HEIGHT_TOL: Real = 0.10;
 pub const BIESEL_FULL: [(Real, Real, Real); 4] = [
     (0.5, 0.03, 0.02),
     (1.0, 0.03, 0.02),
-    (1.8, 0.02, 0.014),
+    (1.8, 0.02, 0.015),
     (2.5, 0.015, 0.01),
 ];
 /// The `--quick` sweep: kh = 1.0 at Δx = 0.03 m with H = 0.045 m (H/Δx = 1.5 as in the full one).
@@ -131,8 +131,8 @@ impl BieselRun {
         ((BIESEL_X0 + 2.75 * self.wavelength()) / self.spacing).ceil() * self.spacing
     }
 
-    /// Tank height: h + 0.3 m, rounded up to a whole number of spacings (the loader requires it;
-    /// only Δx = 0.014 m changes it, to 0.602 m) [m].
+    /// Tank height: h + 0.3 m, rounded up to a whole number of spacings (the loader requires
+    /// it; every spacing of the sweep divides 0.6 m) [m].
     pub fn tank_height(&self) -> Real {
         ((BIESEL_DEPTH + 0.3) / self.spacing - 1e-9).ceil() * self.spacing
     }
