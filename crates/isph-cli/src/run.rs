@@ -459,11 +459,94 @@ pub fn run(loaded: &LoadedCase, options: &RunOptions) -> Result<RunSummary> {
     summary.steps = sim.steps;
     summary.wall_seconds = start.elapsed().as_secs_f64();
     write_front_comparisons(loaded, &options.out_dir, &summary)?;
+    write_body_plots(&options.out_dir, &summary)?;
     Ok(summary)
 }
 
 /// For each front probe with a `martin_moyce` normalisation, writes `<name>_martin_moyce.csv`
 /// (T, Z simulated, Z experimental interpolated) and `<name>_martin_moyce.png`.
+/// `<body>_loads.png` for every body in `bodies.csv` (force components over time) and, for a
+/// body that moves, `<body>_motion.png` (displacement of its reference point and angle).
+fn write_body_plots(dir: &Path, summary: &RunSummary) -> Result<()> {
+    let names: Vec<&str> = summary
+        .body_columns
+        .iter()
+        .filter_map(|c| c.strip_suffix("_fx"))
+        .collect();
+    for name in names {
+        let column = |f: &str| {
+            summary
+                .body_series(&format!("{name}_{f}"))
+                .unwrap_or_default()
+        };
+        // The t = 0 row has no pressure yet (zero loads): the load plot starts after it.
+        let solved = |f: &str| column(f).into_iter().skip(1).collect::<Vec<_>>();
+        let (fx, fz, m) = (solved("fx"), solved("fz"), solved("moment"));
+        let png = dir.join(format!("{name}_loads.png"));
+        line_chart(
+            &png,
+            &format!("{name}: pressure force and moment (per metre of width)"),
+            "t [s]",
+            "F [N/m], M [N m/m]",
+            &[
+                Series {
+                    label: "F_x",
+                    points: &fx,
+                    style: Style::Line,
+                },
+                Series {
+                    label: "F_z",
+                    points: &fz,
+                    style: Style::Line,
+                },
+                Series {
+                    label: "M",
+                    points: &m,
+                    style: Style::Line,
+                },
+            ],
+        )
+        .with_context(|| format!("cannot write {}", png.display()))?;
+        let relative = |f: &str| {
+            let s = column(f);
+            let first = s.first().map_or(0.0, |p| p.1);
+            s.iter().map(|&(t, v)| (t, v - first)).collect::<Vec<_>>()
+        };
+        let (x, z, angle) = (relative("x"), relative("z"), column("angle"));
+        let moves = [&x, &z, &angle]
+            .iter()
+            .any(|s| s.iter().any(|p| p.1.abs() > 1e-12));
+        if moves {
+            let png = dir.join(format!("{name}_motion.png"));
+            line_chart(
+                &png,
+                &format!("{name}: motion of the reference point"),
+                "t [s]",
+                "displacement [m], angle [rad]",
+                &[
+                    Series {
+                        label: "x − x(0)",
+                        points: &x,
+                        style: Style::Line,
+                    },
+                    Series {
+                        label: "z − z(0)",
+                        points: &z,
+                        style: Style::Line,
+                    },
+                    Series {
+                        label: "angle",
+                        points: &angle,
+                        style: Style::Line,
+                    },
+                ],
+            )
+            .with_context(|| format!("cannot write {}", png.display()))?;
+        }
+    }
+    Ok(())
+}
+
 fn write_front_comparisons(loaded: &LoadedCase, dir: &Path, summary: &RunSummary) -> Result<()> {
     let g = loaded
         .case
