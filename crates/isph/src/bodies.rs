@@ -368,7 +368,8 @@ impl<const D: usize> Bodies<D> {
     /// `o_w = (Δx/2) ΔA_w n_w / Δx^(D−1)` (half a spacing towards each face it covers; exact for
     /// hydrostatics on lattice-aligned faces). Without it the bottom of a floating box would
     /// read the pressure half a spacing shallower than its face. Dry wall particles (`wet`
-    /// false: no fluid neighbour, `P = 0` by eq. 6.3) carry no load.
+    /// false: no fluid neighbour, `P = 0` by eq. 6.3) carry no load, and the negative
+    /// extrapolated pressure of waterline wall particles counts as 0.
     pub fn measure_loads(
         &mut self,
         particles: &Particles<D>,
@@ -388,7 +389,15 @@ impl<const D: usize> Bodies<D> {
                 }
                 let s = p.normal[i] * p.area[i];
                 let o = s * scale;
-                let face = p.pressure[i] + rest_density * (gravity - p.acceleration[i]).dot(&o);
+                // A waterline wall particle (flagged free surface) takes its pressure by
+                // hydrostatic extrapolation from the fluid (eq. 6.5), which turns negative above
+                // the water: counted as 0 (suction is kept on submerged walls).
+                let p_w = if p.free_surface[i] {
+                    p.pressure[i].max(0.0)
+                } else {
+                    p.pressure[i]
+                };
+                let face = p_w + rest_density * (gravity - p.acceleration[i]).dot(&o);
                 Some((p.position_star[i] + o - c, -s * face))
             };
             let mut force = Vector::<D>::zeros();
