@@ -250,7 +250,7 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
             format!("must lie in [0, 200], got {}", c.coupling.max_iterations),
         ));
     }
-    crate::structures::validate(c, &fail)?;
+    crate::structures::validate(c, &fail, &positive)?;
     if let Err(message) = crate::structures::resolve(c, &c.base_dir.join("case.toml")) {
         let field = if c.wavemaker.is_some() && message.contains(".csv") {
             "wavemaker.motion.table.file"

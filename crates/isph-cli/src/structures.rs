@@ -500,20 +500,14 @@ fn rigid_pose(m: &RigidMotionSpec, case_file: &Path) -> Result<PoseFn<2>, String
 }
 
 /// Range checks of the flume part of a case; `fail(field, message)` builds the error with the
-/// field's line.
-pub fn validate(case: &Case, fail: &dyn Fn(&str, String) -> CaseError) -> Result<(), CaseError> {
+/// field's line, and `finite_positive(field, v)` is the check's positive-number rule.
+pub fn validate(
+    case: &Case,
+    fail: &dyn Fn(&str, String) -> CaseError,
+    finite_positive: &dyn Fn(&str, Real) -> Result<(), CaseError>,
+) -> Result<(), CaseError> {
     let dx = case.particles.spacing;
     let (tmin, tmax) = (&case.tank.min, &case.tank.max);
-    let finite_positive = |field: &str, v: Real| {
-        if v.is_finite() && v > 0.0 {
-            Ok(())
-        } else {
-            Err(fail(
-                field,
-                format!("must be a positive finite number, got {v}"),
-            ))
-        }
-    };
     let point = |field: &str, v: &[Real]| {
         if v.len() != 2 || v.iter().any(|x| !x.is_finite()) {
             Err(fail(
