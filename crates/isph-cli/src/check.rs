@@ -363,10 +363,19 @@ pub fn summary(loaded: &LoadedCase) -> String {
                 }
                 format!("prescribed, largest displacement {dx:.4} m, largest angle {da:.4} rad")
             }
-            Motion::Floating(f) => format!(
-                "floating, mass {:.3} kg/m, inertia {:.4} kg m about the centre of gravity ({:.4}, {:.4}) m, free [surge, heave, roll] = {:?}",
-                f.mass, f.inertia, body.origin[0], body.origin[1], f.free
-            ),
+            Motion::Floating(f) => {
+                let release = body.hold.as_ref().map_or(String::new(), |h| {
+                    let q = (h.pose)(h.until);
+                    format!(
+                        ", held until {} s at offset ({:.4}, {:.4}) m, angle {:.4} rad, then released",
+                        h.until, q.offset[0], q.offset[1], q.angle
+                    )
+                });
+                format!(
+                    "floating, mass {:.3} kg/m, inertia {:.4} kg m about the centre of gravity ({:.4}, {:.4}) m, free [surge, heave, roll] = {:?}{release}",
+                    f.mass, f.inertia, body.origin[0], body.origin[1], f.free
+                )
+            }
         };
         let _ = writeln!(
             s,

@@ -4,7 +4,7 @@
 use crate::case::{Case, CaseError};
 use crate::motion_table::{self, MotionTable};
 use isph::absorption::DampingZone;
-use isph::bodies::{Floating, Motion, Pose, PoseFn, RigidBody};
+use isph::bodies::{Floating, Hold, Motion, Pose, PoseFn, RigidBody};
 use isph::math::{Real, Vector};
 use isph::setup::{PaddleSpec, SolidSpec};
 use isph::solids::Shape;
@@ -185,9 +185,51 @@ pub struct FloatingSpec {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub inertia: Option<Real>,
     /// Free degrees of freedom among `"surge"`, `"heave"`, `"roll"`. Default all three. The
-    /// body starts at rest where its shape is given (give it off equilibrium for a decay test).
+    /// body starts at rest where its shape is given (give it off equilibrium for a decay test,
+    /// or use `release`).
     #[serde(default = "all_dofs")]
     pub free: Vec<Dof>,
+    /// Hold and release (a decay test from a heel or a lift): the body is moved from where its
+    /// shape is given to this pose, held there, and let go from rest.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub release: Option<ReleaseSpec>,
+}
+
+/// The pose a floating body is held on before it is let go: it is moved there over the first
+/// half of `time` (quintic smoothstep, at rest at both ends) and held until `time`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReleaseSpec {
+    /// Rotation about the centre of gravity [rad], counter-clockwise (needs `roll` free).
+    #[serde(default)]
+    pub angle: Real,
+    /// Displacement of the centre of gravity `[dx, dz]` [m] (needs `surge` / `heave` free for a
+    /// non-zero component).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub offset: Option<Vec<Real>>,
+    /// Release time [s] (> 0).
+    pub time: Real,
+}
+
+impl ReleaseSpec {
+    /// The hold pose as a function of time.
+    fn hold(&self) -> Hold<2> {
+        let offset = self
+            .offset
+            .as_ref()
+            .map_or(Vector::<2>::zeros(), |v| Vector::<2>::new(v[0], v[1]));
+        let (angle, ramp_time) = (self.angle, 0.5 * self.time);
+        Hold {
+            pose: Arc::new(move |t| {
+                let s = ramp(t, ramp_time);
+                Pose {
+                    offset: offset * s,
+                    angle: angle * s,
+                }
+            }),
+            until: self.time,
+        }
+    }
 }
 
 /// A rigid-body degree of freedom in 2D.
@@ -443,7 +485,14 @@ pub fn resolve(case: &Case, case_file: &Path) -> Result<BodySetup, String> {
             shape,
             body: bodies.len() as u16,
         });
-        bodies.push(RigidBody::new(s.name.clone(), origin, motion));
+        let mut body = RigidBody::new(s.name.clone(), origin, motion);
+        if let StructureMotion::Floating(FloatingSpec {
+            release: Some(r), ..
+        }) = &s.motion
+        {
+            body = body.held_until(r.hold());
+        }
+        bodies.push(body);
     }
     let damping = case
         .damping
@@ -732,6 +781,9 @@ pub fn validate(
                         ))
                     }
                 }
+                if let Some(r) = &f.release {
+                    check_release(r, &f.free, &ff("release"), fail, finite_positive)?;
+                }
             }
         }
     }
@@ -762,6 +814,45 @@ pub fn validate(
                 format!("must lie in (0, 1000] s⁻¹, got {}", d.strength),
             ));
         }
+    }
+    Ok(())
+}
+
+/// Range checks of a floating body's `release`: a positive time, a heel under π/4 and a
+/// displacement only along free degrees of freedom.
+fn check_release(
+    r: &ReleaseSpec,
+    free: &[Dof],
+    field: &str,
+    fail: &dyn Fn(&str, String) -> CaseError,
+    finite_positive: &dyn Fn(&str, Real) -> Result<(), CaseError>,
+) -> Result<(), CaseError> {
+    finite_positive(&format!("{field}.time"), r.time)?;
+    let needs = |v: Real, dof: Dof, name: &str| -> Result<(), CaseError> {
+        if v != 0.0 && !free.contains(&dof) {
+            return Err(fail(
+                &format!("{field}.{name}"),
+                format!("is {v}, but \"{name_of}\" is not among the free degrees of freedom; add it to `free` or set 0", name_of = format!("{dof:?}").to_lowercase()),
+            ));
+        }
+        Ok(())
+    };
+    if !(r.angle.is_finite() && r.angle.abs() < std::f64::consts::FRAC_PI_4) {
+        return Err(fail(
+            &format!("{field}.angle"),
+            format!("must lie in (−π/4, π/4) rad, got {}", r.angle),
+        ));
+    }
+    needs(r.angle, Dof::Roll, "angle")?;
+    if let Some(o) = &r.offset {
+        if o.len() != 2 || o.iter().any(|v| !v.is_finite()) {
+            return Err(fail(
+                &format!("{field}.offset"),
+                format!("must be [dx, dz] in m with finite values, got {o:?}"),
+            ));
+        }
+        needs(o[0], Dof::Surge, "offset")?;
+        needs(o[1], Dof::Heave, "offset")?;
     }
     Ok(())
 }

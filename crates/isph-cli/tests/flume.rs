@@ -200,6 +200,14 @@ fn bad_structures_are_rejected() {
             "rectangle = { min = [0.5, 0.2], max = [0.7, 0.5] }\nmotion = { floating = { mass = 10.0 } }",
             "inertia",
         ),
+        (
+            "rectangle = { min = [0.5, 0.2], max = [0.7, 0.5] }\nmotion = { floating = { density = 500.0, free = [\"heave\"], release = { angle = 0.1, time = 1.0 } } }",
+            "structure.0.motion.floating.release.angle`: is 0.1, but \"roll\" is not among the free",
+        ),
+        (
+            "rectangle = { min = [0.5, 0.2], max = [0.7, 0.5] }\nmotion = { floating = { density = 500.0, release = { time = 0.0 } } }",
+            "structure.0.motion.floating.release.time",
+        ),
     ];
     for (shape, expect) in cases {
         let text = still_tank(&format!("[[structure]]\nname = \"b\"\n{shape}\n"));
@@ -363,6 +371,77 @@ vtk = false
     // offset of 0.04 m.
     let swing = late.iter().map(|z| (z - mean).abs()).fold(0.0, Real::max);
     assert!(swing < 0.02, "late heave excursion {swing} m");
+}
+
+#[test]
+fn heeled_floating_box_rolls_back_without_gaining_energy() {
+    // A box 0.4 m × 0.2 m of density 500 kg/m³ (draft 0.1 m, I_G = 0.667 kg m, GM = 0.083 m,
+    // dry roll period 2π √(I_G / (ρ g V GM)) = 0.90 s), heeled by 0.1 rad and lowered by Δx/2
+    // to its numerical equilibrium (see the heave test) over 1.5 s, held to 3 s while the waves
+    // of the heeling leave, and released; heave and roll free; Δx = 0.025 m. (The tender
+    // 0.3 m box of `cases/floating_box_roll_2d.toml`, GM = 0.025 m, swung to −0.109 rad at this
+    // resolution, and to −0.080 rad at Δx = 0.02 m: docs/theory.md §12.3.)
+    let text = r#"
+dimension = 2
+end_time = 3.8
+[particles]
+spacing = 0.025
+[tank]
+min = [0.0, 0.0]
+max = [2.4, 0.8]
+[[fluid_region]]
+min = [0.0, 0.0]
+max = [2.4, 0.4]
+[[structure]]
+name = "box"
+rectangle = { min = [1.0, 0.3], max = [1.4, 0.5] }
+motion = { floating = { density = 500.0, free = ["heave", "roll"], release = { angle = 0.1, offset = [0.0, -0.0125], time = 3.0 } } }
+[[damping]]
+start = 0.7
+end = 0.0
+[[damping]]
+start = 1.7
+end = 2.4
+[time]
+velocity_scale = 2.0
+[output]
+vtk = false
+"#;
+    let loaded = parse(text, Path::new("roll.toml"));
+    let (mut sim, _) = loaded.case.simulation().unwrap();
+    let mut roll = Vec::new();
+    while sim.time < 3.8 {
+        let r = sim.step().unwrap_or_else(|e| panic!("{e}"));
+        assert!(r.coupling_converged, "coupling failed at t = {}", sim.time);
+        let s = &sim.bodies.list[1].state;
+        if sim.time <= 3.0 {
+            // Held: the pose is the smoothstep to the release heel.
+            assert!((s.angle - 0.1 * isph::waves::smooth_ramp(sim.time / 1.5)).abs() < 1e-9);
+        }
+        roll.push((sim.time, s.angle));
+    }
+    // First swing to the other side after the release: its extreme and when it is reached.
+    let (t_min, a_min) =
+        roll.iter()
+            .filter(|(t, _)| *t > 3.0)
+            .fold(
+                (0.0, Real::INFINITY),
+                |m, &(t, a)| if a < m.1 { (t, a) } else { m },
+            );
+    // Roll is damped by radiation, so the far extreme is smaller than the release heel of
+    // 0.1 rad (no energy gained); it must also be a real swing, not an overdamped creep.
+    assert!(
+        a_min < -0.03 && a_min > -0.1,
+        "first opposite roll extreme {a_min} rad (released at 0.1 rad)"
+    );
+    // Half a natural period: not below the dry half-period 0.45 s (the added inertia is
+    // positive; 0.42 s allows for a flat extreme) and under 0.8 s (added inertia below
+    // 220 % of I_G).
+    let half = t_min - 3.0;
+    assert!(
+        (0.42..0.8).contains(&half),
+        "roll half-period {half} s (dry 0.45 s)"
+    );
 }
 
 #[test]

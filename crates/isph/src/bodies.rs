@@ -43,6 +43,23 @@ pub struct Floating {
     pub free: [bool; 3],
 }
 
+/// A floating body held on a prescribed pose until it is released (a decay test: the body is
+/// heeled or lifted while the water settles, then let go from rest).
+#[derive(Clone)]
+pub struct Hold<const D: usize> {
+    /// Pose while held; it should come to rest before `until` (the body is released with the
+    /// velocity and acceleration it has then).
+    pub pose: PoseFn<D>,
+    /// Release time [s]: the body floats for `t > until`.
+    pub until: Real,
+}
+
+impl<const D: usize> std::fmt::Debug for Hold<D> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Hold {{ until: {} }}", self.until)
+    }
+}
+
 /// How a body moves.
 #[derive(Clone)]
 pub enum Motion<const D: usize> {
@@ -133,6 +150,10 @@ pub struct RigidBody<const D: usize> {
     pub next: RigidState<D>,
     /// Fluid load of the last pressure solve.
     pub load: Load<D>,
+    /// A floating body's pose before its release (`None`: free from the start).
+    pub hold: Option<Hold<D>>,
+    /// Whether the body is held in the current step.
+    held: bool,
     aitken: Aitken,
 }
 
@@ -146,7 +167,25 @@ impl<const D: usize> RigidBody<D> {
             state: RigidState::default(),
             next: RigidState::default(),
             load: Load::default(),
+            hold: None,
+            held: false,
             aitken: Aitken::default(),
+        }
+    }
+
+    /// The body held on `hold.pose` until `hold.until` (floating bodies only; see [`Hold`]).
+    pub fn held_until(mut self, hold: Hold<D>) -> Self {
+        self.hold = Some(hold);
+        self
+    }
+
+    /// The pose function that drives the body at `t` [s]: its prescribed motion, or its hold
+    /// before release.
+    fn driven_pose(&self, t: Real) -> Option<&PoseFn<D>> {
+        match (&self.motion, &self.hold) {
+            (Motion::Prescribed(pose), _) => Some(pose),
+            (Motion::Floating(_), Some(h)) if t <= h.until => Some(&h.pose),
+            _ => None,
         }
     }
 
@@ -283,10 +322,9 @@ impl<const D: usize> Bodies<D> {
             rest_normal: particles.normal[particles.walls()].to_vec(),
         };
         for body in &mut bodies.list {
-            body.state = match &body.motion {
-                Motion::Prescribed(pose) => prescribed_state(pose, 0.0),
-                _ => RigidState::default(),
-            };
+            body.state = body
+                .driven_pose(0.0)
+                .map_or_else(RigidState::default, |pose| prescribed_state(pose, 0.0));
             body.next = body.state;
         }
         bodies
@@ -306,15 +344,20 @@ impl<const D: usize> Bodies<D> {
 
     /// S1: the state of every body at `t_next = t^n + Δt`, and the boundary particles'
     /// position `r*`, velocity `U`, acceleration `U̇` and normal there. Prescribed bodies take
-    /// their pose; floating bodies are predicted with the last acceleration,
-    /// `X* = X + Δt Ẋ + ½ Δt² Ẍ` (the sub-iterations correct `U` and `U̇`, eq. 12.4).
+    /// their pose (as do floating bodies still held); floating bodies are predicted with the
+    /// last acceleration, `X* = X + Δt Ẋ + ½ Δt² Ẍ` (the sub-iterations correct `U` and `U̇`,
+    /// eq. 12.4).
     pub fn place(&mut self, t_next: Real, dt: Real, particles: &mut Particles<D>) {
         for body in &mut self.list {
             let s = body.state;
-            body.next = match &body.motion {
-                Motion::Fixed => RigidState::default(),
-                Motion::Prescribed(pose) => prescribed_state(pose, t_next),
-                Motion::Floating(_) => RigidState {
+            let driven = body
+                .driven_pose(t_next)
+                .map(|pose| prescribed_state(pose, t_next));
+            body.held = matches!(body.motion, Motion::Floating(_)) && driven.is_some();
+            body.next = match (&body.motion, driven) {
+                (_, Some(state)) => state,
+                (Motion::Fixed, _) => RigidState::default(),
+                (_, None) => RigidState {
                     offset: s.offset + s.velocity * dt + s.acceleration * (0.5 * dt * dt),
                     angle: s.angle
                         + s.angular_velocity * dt
@@ -426,6 +469,9 @@ impl<const D: usize> Bodies<D> {
             let Motion::Floating(f) = body.motion else {
                 continue;
             };
+            if body.held {
+                continue;
+            }
             let radius = (f.inertia / f.mass).sqrt();
             let target_lin = body.load.force / f.mass + gravity;
             let target = [
@@ -478,7 +524,7 @@ impl<const D: usize> Bodies<D> {
     pub fn advance(&mut self, dt: Real, particles: &mut Particles<D>) {
         let mut moved = false;
         for body in &mut self.list {
-            if let Motion::Floating(_) = body.motion {
+            if matches!(body.motion, Motion::Floating(_)) && !body.held {
                 let (s, n) = (body.state, &mut body.next);
                 n.offset = s.offset + (s.velocity + n.velocity) * (0.5 * dt);
                 n.angle = s.angle + 0.5 * dt * (s.angular_velocity + n.angular_velocity);
