@@ -754,7 +754,8 @@ pub fn validate(
         let thin = (0..2)
             .map(|c| hi[c] - lo[c])
             .fold(Real::INFINITY, Real::min);
-        if thin < 2.0 * dx {
+        // Relative slack for the round-off of `max − min` (0.44 − 0.4 = 0.039999… m).
+        if thin < 2.0 * dx * (1.0 - 1e-9) {
             return Err(fail(
                 &field(which),
                 format!("the structure is {thin} m thick; at least 2 particle spacings ({} m) are needed so that both faces get a wall layer and no fluid leaks through", 2.0 * dx),
