@@ -445,6 +445,33 @@ vtk = false
 }
 
 #[test]
+fn a_thin_deck_over_the_water_is_dry_on_its_top_face() {
+    // A deck 2 Δx thick with its soffit on the still water: the top fluid row is 2 Δx below the
+    // top face's wall row, within the kernel support (2h = 2.4 Δx) but behind that row. The top
+    // face must stay dry (P = 0, no Neumann row built through the plate; docs/theory.md §12.1).
+    let loaded = parse(
+        &still_tank(
+            r#"
+[[structure]]
+name = "deck"
+rectangle = { min = [0.4, 0.4], max = [0.8, 0.44] }
+"#,
+        ),
+        Path::new("deck.toml"),
+    );
+    let sim = run_to(&loaded, 0.02);
+    let p = &sim.particles;
+    let mut top = 0;
+    for i in p.walls() {
+        if p.body[i] == 1 && p.normal[i][1] > 0.9 {
+            top += 1;
+            assert_eq!(p.pressure[i], 0.0, "top-face wall at {:?}", p.position[i]);
+        }
+    }
+    assert!(top >= 18, "{top} top-face wall particles");
+}
+
+#[test]
 fn solitary_wave_keeps_its_celerity() {
     // The shipped case at Δx = 0.03 m, gauges at 2 and 5 m.
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../cases/solitary_wave_wall_2d.toml");

@@ -80,7 +80,7 @@ pub struct Assembly {
     /// What each row imposes.
     pub kinds: Vec<RowKind>,
     /// Whether each particle carries a pressure a Neumann wall row may use: fluid, and wall
-    /// particles with a fluid neighbour (see [`wet_particles`]).
+    /// particles with a fluid neighbour on their fluid side.
     pub wet: Vec<bool>,
     lengths: Vec<usize>,
     /// The assembled (row-scaled) matrix.
@@ -92,6 +92,23 @@ pub struct Assembly {
 /// Minimum ratio of a Neumann row's diagonal to the sum of its |coefficients| before the row
 /// falls back to hydrostatic extrapolation (a weak diagonal means a one-sided, ill-posed row).
 const MIN_NEUMANN_DOMINANCE: Real = 0.1;
+
+/// How far behind a wall particle's face line, in smoothing lengths, a neighbour may lie and
+/// still count as being on its fluid side (see [`in_front`]): `0.6 h` (0.72 Δx at h = 1.2 Δx)
+/// keeps the wall's own row (0) and the neighbours along a lattice corner's faces (−Δx/√2) and
+/// drops the row behind it (−Δx).
+const SIDE_TOLERANCE: Real = 0.6;
+
+/// Whether particle `j` lies on the fluid side of wall particle `w`:
+/// `(r_j − r_w)·n_w > −tol`. A plate two spacings thick has a wall row on each face and no
+/// dummies between them; without this test the wall row of one face was wet from the fluid
+/// under the plate and the Neumann rows of the two faces were built from each other, which
+/// made a near-singular block (deck walls at −5.6·10⁵ Pa before a blow-up, docs/theory.md
+/// §12.1).
+fn in_front<const D: usize>(particles: &Particles<D>, w: usize, j: usize, tol: Real) -> bool {
+    let r = &particles.position_star;
+    (r[j] - r[w]).dot(&particles.normal[w]) > -tol
+}
 
 impl Assembly {
     /// Assembles the PPE at the predicted configuration cached in `list`, with source `b`
@@ -107,18 +124,19 @@ impl Assembly {
     ) {
         let n = particles.len();
         let fluid = particles.fluid();
+        let side = SIDE_TOLERANCE * kernel.smoothing_length();
         self.wet.resize(n, false);
         self.wet.par_iter_mut().enumerate().for_each(|(i, wet)| {
             *wet = match particles.kind(i) {
                 ParticleKind::Fluid => true,
                 ParticleKind::Dummy => false,
-                ParticleKind::Wall => has_fluid_neighbour(list, particles, i),
+                ParticleKind::Wall => has_fluid_neighbour(list, particles, i, side),
             };
         });
         let wet = &self.wet;
         self.kinds.resize(n, RowKind::Dirichlet);
         self.kinds.par_iter_mut().enumerate().for_each(|(i, kind)| {
-            *kind = row_kind(params, list, particles, wet, i);
+            *kind = row_kind(params, list, particles, wet, side, i);
         });
         self.lengths.resize(n, 0);
         let kinds = &self.kinds;
@@ -180,7 +198,7 @@ impl Assembly {
                     *rhs = -b[i];
                 }
                 RowKind::Neumann => {
-                    let include = |j: usize| wet[j];
+                    let include = |j: usize| neumann_neighbour(particles, wet, i, j, side);
                     let minv = moment_inverse(js, geo, include, params.correction)
                         .expect("row_kind checked the moment matrix");
                     let n_w = particles.normal[i];
@@ -202,8 +220,13 @@ impl Assembly {
                     let mut diag = 0.0;
                     let mut r = 0.0;
                     for (k, (&j, g)) in js.iter().zip(geo).enumerate() {
-                        let w = if is_fluid(j as usize) { g.w } else { 0.0 };
-                        cols[k + 1] = j;
+                        let j = j as usize;
+                        let w = if is_fluid(j) && in_front(particles, i, j, side) {
+                            g.w
+                        } else {
+                            0.0
+                        };
+                        cols[k + 1] = j as u32;
                         vals[k + 1] = -w;
                         diag += w;
                         r += w * rho0 * a_dyn.dot(&g.r_ij);
@@ -219,28 +242,42 @@ impl Assembly {
     }
 }
 
-/// Whether particle `i` has a fluid neighbour inside the kernel support.
+/// Whether wall particle `i` has a fluid neighbour inside the kernel support on its fluid side.
 fn has_fluid_neighbour<const D: usize>(
     list: &NeighborList<D>,
     particles: &Particles<D>,
     i: usize,
+    side: Real,
 ) -> bool {
     let fluid = particles.fluid();
     let (js, geo) = list.row(i);
-    js.iter()
-        .zip(geo)
-        .any(|(&j, g)| g.w > 0.0 && fluid.contains(&(j as usize)))
+    js.iter().zip(geo).any(|(&j, g)| {
+        let j = j as usize;
+        g.w > 0.0 && fluid.contains(&j) && in_front(particles, i, j, side)
+    })
+}
+
+/// Whether `j` enters the Neumann row of wall particle `w`: wet and on its fluid side.
+fn neumann_neighbour<const D: usize>(
+    particles: &Particles<D>,
+    wet: &[bool],
+    w: usize,
+    j: usize,
+    side: Real,
+) -> bool {
+    wet[j] && in_front(particles, w, j, side)
 }
 
 /// Decides what row `i` imposes (see the module table). A Neumann wall row uses only the
-/// `wet` particles (fluid, and walls with a fluid neighbour): a dry wall's `P = 0` is no
-/// pressure of the fluid, and next to a buried wall (the floor under a paddle) it would pull
-/// the wall pressure towards zero.
+/// `wet` particles (fluid, and walls with a fluid neighbour) on the wall's fluid side
+/// ([`in_front`]): a dry wall's `P = 0` is no pressure of the fluid, and next to a buried wall
+/// (the floor under a paddle) it would pull the wall pressure towards zero.
 fn row_kind<const D: usize>(
     params: &AssemblyParams<D>,
     list: &NeighborList<D>,
     particles: &Particles<D>,
     wet: &[bool],
+    side: Real,
     i: usize,
 ) -> RowKind {
     let (js, geo) = list.row(i);
@@ -264,7 +301,7 @@ fn row_kind<const D: usize>(
                 WallCondition::LaplacianRow => RowKind::Laplacian,
                 WallCondition::Extrapolation => RowKind::Extrapolation,
                 WallCondition::NeumannGradient => {
-                    let include = |j: usize| wet[j];
+                    let include = |j: usize| neumann_neighbour(particles, wet, i, j, side);
                     let Some(minv) = moment_inverse(js, geo, include, params.correction) else {
                         return RowKind::Extrapolation;
                     };
