@@ -1,7 +1,8 @@
 //! Compressed-sparse-row storage of the pressure Poisson matrix, and its parallel product.
 //!
 //! Row `i` of the matrix holds the entries `col[k]`, `val[k]` for
-//! `k ∈ row_ptr[i] .. row_ptr[i + 1]`; `row_ptr` has `n_rows + 1` entries and starts with `0`.
+//! `k ∈ row_ptr[i] .. row_ptr[i + 1]`; `row_ptr` has `n_rows + 1` entries and starts with `0`
+//! (or is empty: a matrix that has never held a row, as made by [`Csr::new`], has zero rows).
 //! Columns within a row need not be sorted, and a column may appear more than once: repeated
 //! entries add up (both in [`Csr::mul_vec`] and in [`Csr::diagonal`]), which lets the assembly
 //! push one entry per neighbour pair without merging them.
@@ -19,7 +20,8 @@ const MIN_ROWS_PER_TASK: usize = 512;
 /// A sparse matrix in compressed-sparse-row form (see the [module documentation](self)).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Csr {
-    /// Start of each row in `col`/`val`, plus one final entry equal to `nnz` (`n_rows + 1` entries).
+    /// Start of each row in `col`/`val`, plus one final entry equal to `nnz` (`n_rows + 1` entries;
+    /// empty before the first row of a new matrix).
     pub row_ptr: Vec<usize>,
     /// Column index of each stored entry.
     pub col: Vec<u32>,
@@ -34,10 +36,15 @@ impl Default for Csr {
 }
 
 impl Csr {
-    /// An empty matrix: zero rows, zero entries (`row_ptr == [0]`).
-    pub fn new() -> Self {
+    /// An empty matrix: zero rows, zero entries (`row_ptr` empty).
+    ///
+    /// It allocates nothing, so that a default [`Csr`] (inside a default
+    /// [`super::assemble::Assembly`]) costs nothing: `Simulation::step` swaps its assembly out
+    /// with `std::mem::take` every step, and `row_ptr: vec![0]` here was the one heap allocation
+    /// left in a warmed-up step (tests/no_alloc.rs).
+    pub const fn new() -> Self {
         Self {
-            row_ptr: vec![0],
+            row_ptr: Vec::new(),
             col: Vec::new(),
             val: Vec::new(),
         }
@@ -55,6 +62,9 @@ impl Csr {
     /// (or since [`Csr::clear`]) become the next row.
     pub fn finish_row(&mut self) {
         debug_assert_eq!(self.col.len(), self.val.len());
+        if self.row_ptr.is_empty() {
+            self.row_ptr.push(0);
+        }
         self.row_ptr.push(self.col.len());
     }
 
