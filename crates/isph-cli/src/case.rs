@@ -7,7 +7,7 @@ use isph::free_surface::FreeSurface;
 use isph::math::{Real, Vector};
 use isph::operators::{Divergence, Gradient};
 use isph::pressure::assemble::WallCondition;
-use isph::pressure::solve::SolverParams;
+use isph::pressure::solve::{Preconditioner, SolverParams};
 use isph::pressure::source::Source;
 use isph::probes::Probe;
 use isph::setup::{Aabb, FluidBlock, Geometry};
@@ -168,24 +168,41 @@ impl Default for TimeSpec {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SolverSpec {
-    /// Relative residual tolerance ‖b − Ax‖/‖b‖ [-], in (0, 0.1]. Default 1e-7.
-    pub rel_tol: Real,
+    /// Relative residual tolerance ‖b − Ax‖/‖b‖ [-], in [1e-15, 0.1]. Default 1e-10 with the AMG
+    /// preconditioner, 1e-7 with Jacobi (docs/theory.md §6.5: the same pressure accuracy).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rel_tol: Option<Real>,
     /// Absolute residual floor (row-scaled system) [Pa]. Default 1e-9.
     pub abs_tol: Real,
     /// Iteration cap. Default 2000.
     pub max_iters: usize,
     /// `"warn"` (report and go on) or `"stop"` (stop with a diagnosis) when the cap is reached.
     pub on_failure: FailurePolicy,
+    /// `"jacobi"`, or `{ amg = { rebuild_interval = K } }` (an algebraic-multigrid V-cycle, the
+    /// hierarchy rebuilt every K solves, K in [1, 1000]). Default `"jacobi"` (docs/theory.md §6.5:
+    /// AMG is 2–15× faster in dam breaks but leaves pressure spikes at floating-body corners).
+    pub preconditioner: Preconditioner,
 }
 
 impl Default for SolverSpec {
     fn default() -> Self {
         Self {
-            rel_tol: 1e-7,
+            rel_tol: None,
             abs_tol: 1e-9,
             max_iters: 2000,
             on_failure: FailurePolicy::Warn,
+            preconditioner: Preconditioner::Jacobi,
         }
+    }
+}
+
+impl SolverSpec {
+    /// The relative tolerance, given or the preconditioner's default.
+    pub fn rel_tol(&self) -> Real {
+        self.rel_tol.unwrap_or(match self.preconditioner {
+            Preconditioner::Jacobi => 1e-7,
+            Preconditioner::Amg { .. } => 1e-10,
+        })
     }
 }
 
@@ -632,9 +649,10 @@ impl Case {
                 collision: self.method.collision(),
             },
             solver: SolverParams {
-                rel_tol: self.solver.rel_tol,
+                rel_tol: self.solver.rel_tol(),
                 abs_tol: self.solver.abs_tol,
                 max_iters: self.solver.max_iters,
+                preconditioner: self.solver.preconditioner,
             },
             on_solver_failure: self.solver.on_failure,
             time_step: TimeStepParams {
@@ -742,6 +760,7 @@ impl Case {
         full.method.shifting = Some(self.method.shifting());
         full.method.collision = Some(self.method.collision());
         full.output_interval = Some(self.output_interval());
+        full.solver.rel_tol = Some(self.solver.rel_tol());
         full.time.velocity_scale = Some(
             self.time
                 .velocity_scale

@@ -142,10 +142,18 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
         positive("time.velocity_scale", u)?;
     }
     let s = &c.solver;
-    in_range("solver.rel_tol", s.rel_tol, 1e-15, 0.1)?;
+    in_range("solver.rel_tol", s.rel_tol(), 1e-15, 0.1)?;
     in_range("solver.abs_tol", s.abs_tol, 0.0, 1e6)?;
     if s.max_iters == 0 {
         return Err(fail("solver.max_iters", "must be at least 1".into()));
+    }
+    if let isph::pressure::solve::Preconditioner::Amg { rebuild_interval } = s.preconditioner {
+        if !(1..=1000).contains(&rebuild_interval) {
+            return Err(fail(
+                "solver.preconditioner.amg.rebuild_interval",
+                format!("must be in [1, 1000] solves, got {rebuild_interval}"),
+            ));
+        }
     }
     let m = &c.method;
     if let Source::Mixed { alpha } = m.source() {

@@ -1,6 +1,7 @@
 //! isph command-line front end: case files, run loop, output writers.
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod case;
 pub mod check;
 pub mod motion_table;

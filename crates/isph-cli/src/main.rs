@@ -33,6 +33,24 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Time the steps of a case (default: the peer dam break, cases/dam_break_peer_2d.toml) and
+    /// print particle-steps per second, the share of time per stage, PPE iterations per step,
+    /// peak memory per particle and the machine's memory bandwidth, then one JSON line.
+    Bench {
+        /// Case file (TOML).
+        case: Option<PathBuf>,
+        /// Rescale the spacing so that the fluid regions hold about N particles.
+        #[arg(long)]
+        particles: Option<usize>,
+        /// Time K steps after 3 untimed warm-up steps (default: every step to the case's end
+        /// time).
+        #[arg(long)]
+        steps: Option<usize>,
+        /// Override the case's PPE preconditioner: `jacobi`, or `amg:K` (AMG rebuilt every K
+        /// solves).
+        #[arg(long)]
+        preconditioner: Option<String>,
+    },
     /// Validate a case and print what it would run, without running it.
     Check {
         /// Case file (TOML).
@@ -97,16 +115,25 @@ fn main() -> ExitCode {
     }
 }
 
+/// Runs the command inside a thread pool of `--threads` workers (default: rayon's, all cores or
+/// RAYON_NUM_THREADS). Inside the pool, parallel loops are queued on the workers' own deques;
+/// started from the main thread, each one would be injected through rayon's global queue, which
+/// allocates a block every 63 jobs (several times per step, measured by
+/// crates/isph/tests/no_alloc.rs) and adds a hand-over per loop.
 fn execute(cli: Cli) -> Result<()> {
-    if let Some(n) = cli.threads {
-        if n == 0 {
-            anyhow::bail!("--threads must be at least 1");
-        }
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build_global()
-            .context("cannot set up the thread pool")?;
-    }
+    let threads = match cli.threads {
+        Some(0) => anyhow::bail!("--threads must be at least 1"),
+        Some(n) => n,
+        None => 0, // rayon's default
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("cannot set up the thread pool")?;
+    pool.install(|| execute_in_pool(cli))
+}
+
+fn execute_in_pool(cli: Cli) -> Result<()> {
     let command = cli.command.unwrap_or(Command::Run {
         case: None,
         out: None,
@@ -119,6 +146,34 @@ fn execute(cli: Cli) -> Result<()> {
             quick,
             ablation,
         } => run_validate(&names, out, quick, ablation)?,
+        Command::Bench {
+            case,
+            particles,
+            steps,
+            preconditioner,
+        } => {
+            use isph_cli::bench::{self, BenchOptions};
+            let mut loaded = match &case {
+                Some(path) => case::load(path)?,
+                None => case::parse(
+                    bench::PEER_CASE,
+                    Path::new("<embedded benchmark case: cases/dam_break_peer_2d.toml>"),
+                    "dam_break_peer_2d",
+                )?,
+            };
+            if let Some(p) = preconditioner {
+                loaded.case.solver.preconditioner = bench::parse_preconditioner(&p)?;
+            }
+            if let Some(n) = particles {
+                loaded = bench::resize(&loaded, n)?;
+            }
+            if steps == Some(0) {
+                anyhow::bail!("--steps must be at least 1");
+            }
+            let report = bench::bench(&loaded, &BenchOptions { steps, warmup: 3 })?;
+            print!("{}", report.table());
+            println!("{}", report.json());
+        }
         Command::Check { case } => {
             let loaded = load(Some(&case))?;
             print!("{}", isph_cli::check::summary(&loaded));

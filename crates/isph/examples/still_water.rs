@@ -40,6 +40,7 @@ fn main() {
             rel_tol: 1e-7,
             abs_tol: 1e-9,
             max_iters: 2000,
+            preconditioner: isph::pressure::solve::Preconditioner::Jacobi,
         },
         on_solver_failure: FailurePolicy::Warn,
         time_step: TimeStepParams {

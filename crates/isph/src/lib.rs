@@ -41,5 +41,6 @@ pub mod simulation;
 pub mod solids;
 pub mod stabilization;
 pub mod time_step;
+pub mod timing;
 pub mod turbulence;
 pub mod waves;

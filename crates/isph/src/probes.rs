@@ -263,6 +263,7 @@ mod tests {
                 rel_tol: 1e-7,
                 abs_tol: 1e-9,
                 max_iters: 100,
+                preconditioner: crate::pressure::solve::Preconditioner::Jacobi,
             },
             on_solver_failure: FailurePolicy::Warn,
             time_step: TimeStepParams {

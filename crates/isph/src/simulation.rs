@@ -15,9 +15,11 @@ use crate::pressure::source::Source;
 use crate::setup::Aabb;
 use crate::shifting::{ShiftInputs, ShiftReport, ShiftScratch, Shifting};
 use crate::time_step::{TimeStepLimit, TimeStepParams};
+use crate::timing::{Stage, StageTimes};
 use crate::turbulence::Turbulence;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::time::Instant;
 
 /// Which density the Laplacian and the corrector use (method.md §5; they must agree).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -218,6 +220,7 @@ pub struct Simulation<const D: usize> {
     pub steps: usize,
     f_max: Real,
     scratch: Scratch<D>,
+    stage_times: StageTimes,
 }
 
 impl<const D: usize> Simulation<D> {
@@ -235,6 +238,7 @@ impl<const D: usize> Simulation<D> {
             time: 0.0,
             steps: 0,
             scratch: Scratch::default(),
+            stage_times: StageTimes::default(),
         };
         sim.refresh_neighbors();
         sim
@@ -253,40 +257,25 @@ impl<const D: usize> Simulation<D> {
 
     /// One projection step (method.md §5; Shao & Lo 2003, Zhang et al. 2018), stages S0–S11.
     pub fn step(&mut self) -> Result<StepReport, StepError> {
-        let dt_choice = self.select_time_step()?; // S0
+        let dt_choice = self.timed(Stage::TimeStep, |s| s.select_time_step())?; // S0
         let dt = dt_choice.dt;
         let t_next = self.time + dt;
-        self.bodies.place(t_next, dt, &mut self.particles); // S1
-        self.reorder_if_due();
-        self.refresh_neighbors(); // pairs at r^n
-        self.predict(dt); // S2
-        self.neighbors
-            .evaluate(&self.kernel, &self.particles.position_star); // S3
-        self.sum_density();
-        self.detect_free_surface();
-        self.evaluate_source(dt); // S4
-        self.assemble(); // S5
-        let mut ppe = self.solve_pressure()?; // S6 (S7: dummy rows are part of the solve)
-        let coupling = self.couple_bodies(dt, &mut ppe)?;
-        let n_gradient_fallbacks = self.correct_and_advance(dt); // S7, S8
-        let shift = self.shift(dt); // S9
-        let n_collisions = boundary::separate_close_pairs(
-            &self.params.method.collision,
-            &mut self.particles,
-            &self.neighbors,
-            self.params.spacing,
-            &mut self.scratch.snapshot,
-        );
-        let n_wall_corrections = boundary::enforce_non_penetration(
-            &mut self.particles,
-            &self.neighbors,
-            self.params.spacing,
-        );
-        self.damp(dt); // S10
-        self.time = t_next; // S11
-        self.steps += 1;
-        let n_removed = self.remove_spilled()?;
-        let (max_divergence, max_density_error) = self.incompressibility_errors();
+        self.timed(Stage::Bodies, |s| {
+            s.bodies.place(t_next, dt, &mut s.particles)
+        }); // S1
+        self.timed(Stage::NeighborSearch, Self::update_neighbors);
+        self.timed(Stage::Predict, |s| s.predict(dt)); // S2
+        self.timed(Stage::PairsDensitySurface, Self::evaluate_pairs); // S3
+        self.timed(Stage::Source, |s| s.evaluate_source(dt)); // S4
+        self.timed(Stage::Assemble, Self::assemble); // S5
+        let mut ppe = self.timed(Stage::Solve, Self::solve_pressure)?; // S6 (and S7's dummies)
+        let coupling = self.timed(Stage::Coupling, |s| s.couple_bodies(dt, &mut ppe))?; // S6b
+        let n_gradient_fallbacks = self.timed(Stage::Correct, |s| s.correct_and_advance(dt)); // S7, S8
+        let shift = self.timed(Stage::Shift, |s| s.shift(dt)); // S9
+        let (n_collisions, n_wall_corrections) =
+            self.timed(Stage::WallConditions, Self::apply_wall_conditions);
+        let (n_removed, max_divergence, max_density_error) =
+            self.timed(Stage::DampReport, |s| s.damp_and_report(dt, t_next))?; // S10, S11
         Ok(StepReport {
             dt,
             dt_limit: dt_choice.limit,
@@ -304,6 +293,83 @@ impl<const D: usize> Simulation<D> {
             coupling_iterations: coupling.0,
             coupling_converged: coupling.1,
         })
+    }
+
+    /// Wall-clock time per stage, summed over the steps since [`Simulation::reset_stage_times`]
+    /// (or the start).
+    pub fn stage_times(&self) -> &StageTimes {
+        &self.stage_times
+    }
+
+    /// The PPE matrix of the last step (row-scaled, eq. 6.6).
+    pub fn ppe_matrix(&self) -> &crate::pressure::csr::Csr {
+        &self.scratch.assembly.matrix
+    }
+
+    /// AMG hierarchy setups of the PPE solver so far (0 with the Jacobi preconditioner).
+    pub fn preconditioner_setups(&self) -> usize {
+        self.scratch.solver.preconditioner_setups()
+    }
+
+    /// Starts the per-stage times from zero (e.g. after warm-up steps).
+    pub fn reset_stage_times(&mut self) {
+        self.stage_times.reset();
+    }
+
+    /// Runs `f` on the simulation and adds its wall-clock time to `stage`.
+    fn timed<R>(&mut self, stage: Stage, f: impl FnOnce(&mut Self) -> R) -> R {
+        let start = Instant::now();
+        let result = f(self);
+        self.stage_times.add(stage, start.elapsed().as_secs_f64());
+        result
+    }
+
+    /// Fluid re-ordering when due, then the pairs within `2h + skin` at `r^n`.
+    fn update_neighbors(&mut self) {
+        self.reorder_if_due();
+        self.refresh_neighbors();
+    }
+
+    /// S3: pair geometry at `r*`, the summation density and the free-surface flags.
+    fn evaluate_pairs(&mut self) {
+        self.neighbors
+            .evaluate(&self.kernel, &self.particles.position_star);
+        self.sum_density();
+        self.detect_free_surface();
+    }
+
+    /// The collision model (eq. 5.5), then the kinematic wall condition (eq. 5.4). Returns the
+    /// particles each corrected.
+    fn apply_wall_conditions(&mut self) -> (usize, usize) {
+        let n_collisions = boundary::separate_close_pairs(
+            &self.params.method.collision,
+            &mut self.particles,
+            &self.neighbors,
+            self.params.spacing,
+            &mut self.scratch.snapshot,
+        );
+        let n_wall_corrections = boundary::enforce_non_penetration(
+            &mut self.particles,
+            &self.neighbors,
+            self.params.spacing,
+        );
+        (n_collisions, n_wall_corrections)
+    }
+
+    /// S10 damping zones, then S11: the clock moves to `t_next`, spilled particles are removed,
+    /// and the incompressibility errors are measured. Returns the removed count, the largest
+    /// `|∇·u*|` and the largest `|ρ*/ρ0 − 1|`.
+    fn damp_and_report(
+        &mut self,
+        dt: Real,
+        t_next: Real,
+    ) -> Result<(usize, Real, Real), StepError> {
+        self.damp(dt);
+        self.time = t_next;
+        self.steps += 1;
+        let n_removed = self.remove_spilled()?;
+        let (max_divergence, max_density_error) = self.incompressibility_errors();
+        Ok((n_removed, max_divergence, max_density_error))
     }
 
     /// Sets the floating-body coupling (eq. 12.4).
@@ -396,6 +462,7 @@ impl<const D: usize> Simulation<D> {
         self.neighbors.cell_order(fluid, &mut self.scratch.order);
         self.particles
             .reorder_fluid(&self.scratch.order, &mut self.scratch.reorder);
+        self.scratch.solver.invalidate_preconditioner();
     }
 
     /// S2: `u* = u^n + Δt (g + ν∇²u^n)`, `r* = r^n + Δt u*` for fluid particles (eq. 7.1).

@@ -1,5 +1,6 @@
 //! The pressure Poisson equation: source term, assembly by particle kind, sparse storage, solve.
 
+pub mod amg;
 pub mod assemble;
 pub mod csr;
 pub mod solve;

@@ -1,10 +1,11 @@
-//! Jacobi-preconditioned BiCGSTAB for the (non-symmetric) pressure Poisson matrix.
+//! Preconditioned BiCGSTAB for the (non-symmetric) pressure Poisson matrix: Jacobi, or an AMG
+//! V-cycle ([`super::amg`]).
 //!
 //! # Algorithm
 //!
 //! BiCGSTAB (H.A. van der Vorst, "Bi-CGSTAB: a fast and smoothly converging variant of Bi-CG for
 //! the solution of nonsymmetric linear systems", SIAM J. Sci. Stat. Comput. 13 (1992) 631–644,
-//! doi:10.1137/0913035), in its preconditioned form with the preconditioner `K = diag(A)`
+//! doi:10.1137/0913035), in its preconditioned form with the preconditioner `K` (`diag(A)`, or one AMG V-cycle)
 //! applied on the right (so the residual `r` it iterates on is the true, unpreconditioned
 //! `b − A x`). With `ρ₀ = α = ω₀ = 1` and `p₀ = v₀ = 0`:
 //!
@@ -58,6 +59,7 @@
 
 use rayon::prelude::*;
 
+use super::amg::AmgPreconditioner;
 use super::csr::Csr;
 use crate::math::dot;
 
@@ -80,6 +82,22 @@ pub struct SolverParams {
     pub abs_tol: f64,
     /// Most BiCGSTAB iterations (two matrix products each) before giving up.
     pub max_iters: usize,
+    /// Preconditioner `K`.
+    pub preconditioner: Preconditioner,
+}
+
+/// The preconditioner `K` of the BiCGSTAB solve (the `[solver] preconditioner` key).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Preconditioner {
+    /// `K = diag(A)`: no setup, iterations grow with the resolution.
+    Jacobi,
+    /// One algebraic-multigrid V-cycle ([`super::amg`]), the hierarchy rebuilt every
+    /// `rebuild_interval` solves (`≥ 1`) and whenever the numbering changes.
+    Amg {
+        /// Solves served by one hierarchy [-].
+        rebuild_interval: usize,
+    },
 }
 
 /// Outcome of a converged solve.
@@ -128,14 +146,20 @@ pub enum SolveError {
         /// Iterations completed before the non-finite value was detected.
         iterations: usize,
     },
+    /// The AMG hierarchy could not be built.
+    #[error("PPE preconditioner: {message}")]
+    Preconditioner {
+        /// The setup's message.
+        message: String,
+    },
 }
 
-/// Jacobi-preconditioned BiCGSTAB solver with its reusable workspace (see the
+/// Preconditioned BiCGSTAB solver with its reusable workspace (see the
 /// [module documentation](self) for the algorithm).
 ///
 /// Keep one for the whole run: its vectors grow to the largest system solved and are then
 /// reused, so [`BiCgStab::solve`] allocates nothing after warm-up.
-#[derive(Clone, Debug, Default)]
+#[derive(Debug, Default)]
 pub struct BiCgStab {
     /// Residual `r` (recurrence, replaced by the true `b − A x` at restarts).
     r: Vec<f64>,
@@ -155,6 +179,8 @@ pub struct BiCgStab {
     shat: Vec<f64>,
     /// Jacobi preconditioner `K⁻¹ = 1 / a_ii` (`1` where `a_ii` is zero or missing).
     diag_inv: Vec<f64>,
+    /// The AMG hierarchy, when [`Preconditioner::Amg`] is selected.
+    amg: AmgPreconditioner,
 }
 
 /// `‖a‖₂` through the deterministic [`dot`].
@@ -171,6 +197,16 @@ impl BiCgStab {
     /// A solver with an empty workspace (it grows on the first [`BiCgStab::solve`]).
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// Drops a kept AMG hierarchy (call when the unknowns are renumbered).
+    pub fn invalidate_preconditioner(&mut self) {
+        self.amg.invalidate();
+    }
+
+    /// AMG hierarchy setups so far (0 with the Jacobi preconditioner).
+    pub fn preconditioner_setups(&self) -> usize {
+        self.amg.setups()
     }
 
     /// Sizes every workspace vector to `n` (allocates only when `n` exceeds the capacity).
@@ -277,7 +313,18 @@ impl BiCgStab {
         if r_norm <= target {
             return Ok(converged(0, r_norm));
         }
-        self.jacobi(a);
+        let amg = match params.preconditioner {
+            Preconditioner::Jacobi => {
+                self.jacobi(a);
+                false
+            }
+            Preconditioner::Amg { rebuild_interval } => {
+                self.amg
+                    .prepare(a, rebuild_interval)
+                    .map_err(|message| SolveError::Preconditioner { message })?;
+                true
+            }
+        };
 
         let mut r_hat_norm = r_norm;
         let mut restarted = false; // the one breakdown restart has been used
@@ -358,8 +405,13 @@ impl BiCgStab {
                     } else {
                         r + beta * (*p - omega_prev * v)
                     };
-                    *ph = d * *p;
+                    if !amg {
+                        *ph = d * *p;
+                    }
                 });
+            if amg {
+                self.amg.apply(&self.p, &mut self.phat);
+            }
             first = false;
             rho_prev = rho;
 
@@ -385,8 +437,13 @@ impl BiCgStab {
                 .zip(self.diag_inv.par_iter())
                 .for_each(|((((s, sh), &r), &v), &d)| {
                     *s = r - alpha * v;
-                    *sh = d * *s;
+                    if !amg {
+                        *sh = d * *s;
+                    }
                 });
+            if amg {
+                self.amg.apply(&self.s, &mut self.shat);
+            }
             it += 1;
             let s_norm = norm(&self.s);
             if !s_norm.is_finite() {
@@ -469,6 +526,7 @@ mod tests {
         rel_tol: 1e-10,
         abs_tol: 0.0,
         max_iters: 1000,
+        preconditioner: Preconditioner::Jacobi,
     };
 
     /// 5-point Dirichlet Laplacian (4 on the diagonal, −1 to each neighbour) on an m × m grid.
@@ -727,6 +785,7 @@ mod tests {
             rel_tol: 0.0,
             abs_tol: 0.0,
             max_iters: 10,
+            preconditioner: Preconditioner::Jacobi,
         };
         let mut x = x_star.clone();
         let info = BiCgStab::new().solve(&a, &b, &mut x, &params).unwrap();
@@ -787,6 +846,7 @@ mod tests {
             rel_tol: 1e-12,
             abs_tol: 0.0,
             max_iters: 3,
+            preconditioner: Preconditioner::Jacobi,
         };
         let err = BiCgStab::new().solve(&a, &b, &mut x, &params).unwrap_err();
         match err {
@@ -931,6 +991,7 @@ mod tests {
             rel_tol: 1e-9,
             abs_tol: 0.0,
             max_iters: 2000,
+            preconditioner: Preconditioner::Jacobi,
         };
         let run = |a: &Csr, threads: usize| {
             rayon::ThreadPoolBuilder::new()

@@ -1,0 +1,524 @@
+//! Criterion benchmarks of the stages of a step, by stage and size, on the peer dam break
+//! (`cases/dam_break_peer_2d.toml`: a 1 m × 2 m water column against the left wall of a
+//! 4 m × 4 m tank, with the case defaults of `isph-cli`), at about 10 k and 100 k particles, and
+//! 1 M with `ISPH_BENCH_1M=1`.
+//!
+//! ```text
+//! cargo bench -p isph --bench stages              # everything, 10 k and 100 k (a few minutes)
+//! cargo bench -p isph --bench stages -- 10k       # one size
+//! cargo bench -p isph --bench stages -- ppe/      # one group
+//! ISPH_BENCH_1M=1 cargo bench -p isph --bench stages -- 1M
+//! ```
+//!
+//! Each case is built when its first benchmark runs (so a filtered run builds only what it
+//! needs): `WARM_UP_STEPS` steps from rest, then one more step whose PPE system is rebuilt from
+//! the library's public building blocks, as `Simulation::step` builds it: the pairs of that step
+//! (found at `r^n`) evaluated at its `r*`, its summation density and free-surface flags, the
+//! source from `u*`, and the pressure before the step as the warm start of the solve. The
+//! stage benchmarks then run on that state; `step` (last, since it moves the state on) times
+//! whole steps.
+//!
+//! Throughput is counted in particles of every kind (fluid, wall, dummy: every stage runs over
+//! all of them or over the fluid only). Benchmarks run on the main thread like `isph run`, so
+//! every parallel call is injected into rayon's global pool from outside; `ppe/solve_in_pool` and
+//! `step_in_pool` time the same work inside `ThreadPool::install` (a pool of as many threads),
+//! where nothing is injected (see also tests/no_alloc.rs).
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use isph::math::{Real, Vector};
+use isph::neighbors::NeighborList;
+use isph::operators::{self, Correction, DensityField, Gradient};
+use isph::particles::Particles;
+use isph::pressure::assemble::{Assembly, AssemblyParams};
+use isph::pressure::solve::{BiCgStab, Preconditioner, SolveError, SolverParams};
+use isph::setup::{build, Aabb, FluidBlock, Geometry};
+use isph::simulation::{FailurePolicy, Method, OperatorDensity, Params, Simulation, StepReport};
+use isph::stabilization::Stabilization;
+use isph::time_step::TimeStepParams;
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+/// Steps from rest before the benchmarked state (the first solves start from `P = 0`).
+const WARM_UP_STEPS: usize = 5;
+
+/// Rest density `ρ0` [kg m⁻³].
+const RHO0: Real = 1000.0;
+
+/// The sizes to run: label and target number of particles (all kinds).
+fn sizes() -> Vec<(&'static str, usize)> {
+    let mut sizes = vec![("10k", 10_000), ("100k", 100_000)];
+    if std::env::var("ISPH_BENCH_1M").is_ok_and(|v| v == "1") {
+        sizes.push(("1M", 1_000_000));
+    }
+    sizes
+}
+
+/// Particle spacing [m] that gives about `target` particles in the peer dam break: with
+/// `k = 1/Δx` cells per metre the column holds `2k²` fluid particles and the tank's wall layer
+/// and three dummy layers (bottom and both sides, 4 m each, with the bottom corners) `48k + 32`.
+fn spacing_for(target: usize) -> Real {
+    let k = (-48.0 + (48.0 * 48.0 + 8.0 * (target as Real - 32.0)).sqrt()) / 4.0;
+    1.0 / k.round()
+}
+
+/// Geometry and parameters of the peer dam break at spacing `dx`, with the defaults `isph-cli`
+/// resolves for `cases/dam_break_peer_2d.toml`.
+fn dam_break(dx: Real) -> (Geometry<2>, Params<2>) {
+    let h = 1.2 * dx;
+    let g: Real = 9.81;
+    let depth: Real = 2.0;
+    let tank = Aabb {
+        min: Vector::<2>::zeros(),
+        max: Vector::<2>::new(4.0, 4.0),
+    };
+    let geometry = Geometry {
+        spacing: dx,
+        tank,
+        dummy_layers: (2.0 * h / dx - 1e-9).ceil() as usize,
+        fluid: vec![FluidBlock {
+            region: Aabb {
+                min: tank.min,
+                max: Vector::<2>::new(1.0, depth),
+            },
+            velocity: Vector::<2>::zeros(),
+        }],
+        paddle: None,
+        solids: Vec::new(),
+    };
+    let extent = tank.max - tank.min;
+    let mut domain = Aabb {
+        min: tank.min - Vector::<2>::repeat(4.0 * h),
+        max: tank.max + Vector::<2>::repeat(4.0 * h),
+    };
+    domain.max[1] = tank.max[1] + extent.max();
+    let params = Params {
+        rest_density: RHO0,
+        viscosity: 1e-6,
+        gravity: Vector::<2>::new(0.0, -g),
+        spacing: dx,
+        smoothing_length: h,
+        method: Method::preset(Stabilization::Hybrid),
+        solver: SolverParams {
+            rel_tol: 1e-7,
+            abs_tol: 1e-9,
+            max_iters: 2000,
+            preconditioner: Preconditioner::Jacobi,
+        },
+        on_solver_failure: FailurePolicy::Warn,
+        time_step: TimeStepParams {
+            cfl: 0.1,
+            viscous: 0.125,
+            force: 0.25,
+            dt_max: 1e-3,
+            velocity_scale: 2.0 * (g * depth).sqrt(),
+        },
+        reorder_interval: 50,
+        spill_height: tank.max[1],
+        damping: Vec::new(),
+        domain,
+    };
+    (geometry, params)
+}
+
+/// The operator density of the method (`ρ0` by default).
+fn operator_density<'a>(params: &Params<2>, predicted: &'a [Real]) -> DensityField<'a> {
+    match params.method.density {
+        OperatorDensity::Rest => DensityField::Rest(params.rest_density),
+        OperatorDensity::Predicted => DensityField::Predicted(predicted),
+    }
+}
+
+/// A warmed-up dam break and the inputs and outputs of its stages.
+struct Case {
+    sim: Simulation<2>,
+    /// The last step's pairs with their geometry at its `r*`.
+    list: NeighborList<2>,
+    /// The last step's report.
+    report: StepReport,
+    /// Pressure before the last step: the warm start of its solve [Pa].
+    warm_start: Vec<Real>,
+    /// PPE source of the last step [s⁻²].
+    source: Vec<Real>,
+    assembly: Assembly,
+    solver: BiCgStab,
+    /// Eddy viscosity `ν_t` of every particle (zero outside the fluid) [m² s⁻¹].
+    eddy: Vec<Real>,
+    /// Output buffers of the operators.
+    reals: Vec<Real>,
+    vectors: Vec<Vector<2>>,
+    flags: Vec<bool>,
+}
+
+impl Case {
+    fn new(label: &str, params: Params<2>, particles: Particles<2>) -> Self {
+        let start = Instant::now();
+        let mut sim = Simulation::new(params, particles);
+        for _ in 0..WARM_UP_STEPS {
+            sim.step()
+                .unwrap_or_else(|e| panic!("{label}: warm-up step: {e}"));
+        }
+        let warm_start = sim.particles.pressure.clone();
+        let report = sim
+            .step()
+            .unwrap_or_else(|e| panic!("{label}: warm-up step: {e}"));
+        assert_eq!(
+            report.n_removed, 0,
+            "{label}: particles left during warm-up"
+        );
+        let n = sim.particles.len();
+        let mut list = sim.neighbors.clone();
+        list.evaluate(&sim.kernel, &sim.particles.position_star);
+        let (p, params) = (&sim.particles, &sim.params);
+        let mut div = vec![0.0; n];
+        operators::divergence(
+            &list,
+            p.mass,
+            operator_density(params, &p.density),
+            &p.velocity_star,
+            0..n,
+            &mut div,
+        );
+        let mut source = vec![0.0; n];
+        params
+            .method
+            .source
+            .evaluate(report.dt, RHO0, &p.density, &div, &mut source);
+        let mut eddy = vec![0.0; n];
+        let fluid = p.fluid();
+        params.method.turbulence.eddy_viscosity(
+            &list,
+            &p.velocity,
+            params.spacing,
+            Correction::new(params.method.moment_guard, params.smoothing_length),
+            fluid.clone(),
+            &mut eddy[fluid],
+        );
+        let mut case = Case {
+            eddy,
+            list,
+            report,
+            warm_start,
+            source,
+            assembly: Assembly::default(),
+            solver: BiCgStab::new(),
+            reals: vec![0.0; n],
+            vectors: vec![Vector::<2>::zeros(); n],
+            flags: vec![false; n],
+            sim,
+        };
+        case.assemble();
+        let mut x = case.warm_start.clone();
+        let outcome = match case.solver.solve(
+            &case.assembly.matrix,
+            &case.assembly.rhs,
+            &mut x,
+            &case.sim.params.solver,
+        ) {
+            Ok(info) => format!("{} iterations, converged", info.iterations),
+            Err(e) => e.to_string(),
+        };
+        eprintln!(
+            "{label}: {n} particles ({} fluid), Δx = {:.3e} m, built and warmed up in {:.1} s; \
+             PPE of step {} rebuilt: {outcome} (the step's own solve: {} iterations, {}), \
+             Δt = {:.2e} s",
+            case.sim.particles.fluid().len(),
+            case.sim.params.spacing,
+            start.elapsed().as_secs_f64(),
+            case.sim.steps,
+            case.report.ppe_iterations,
+            if case.report.ppe_converged {
+                "converged"
+            } else {
+                "not converged"
+            },
+            case.report.dt,
+        );
+        case
+    }
+
+    fn n(&self) -> usize {
+        self.sim.particles.len()
+    }
+
+    fn correction(&self) -> Correction {
+        Correction::new(
+            self.sim.params.method.moment_guard,
+            self.sim.params.smoothing_length,
+        )
+    }
+
+    /// S5 on the last step's state.
+    fn assemble(&mut self) {
+        let (sim, params) = (&self.sim, &self.sim.params);
+        let assembly_params = AssemblyParams {
+            rest_density: params.rest_density,
+            gravity: params.gravity,
+            wall: params.method.wall,
+            correction: self.correction(),
+        };
+        self.assembly.assemble(
+            &assembly_params,
+            &sim.kernel,
+            &self.list,
+            &sim.particles,
+            operator_density(params, &sim.particles.density),
+            &self.source,
+        );
+    }
+
+    /// S6 from the last step's warm start; returns the iterations.
+    fn solve(&mut self) -> usize {
+        self.reals.copy_from_slice(&self.warm_start);
+        let result = self.solver.solve(
+            &self.assembly.matrix,
+            &self.assembly.rhs,
+            &mut self.reals,
+            &self.sim.params.solver,
+        );
+        // As the step with `FailurePolicy::Warn`: a solve that stops short is timed as it is.
+        match result {
+            Ok(info) => info.iterations,
+            Err(
+                SolveError::NotConverged { iterations, .. }
+                | SolveError::Breakdown { iterations, .. },
+            ) => iterations,
+            Err(e) => panic!("PPE solve: {e}"),
+        }
+    }
+}
+
+/// A case, built on first use.
+struct LazyCase {
+    label: &'static str,
+    n: usize,
+    params: Params<2>,
+    particles: Option<Particles<2>>,
+    case: Option<Case>,
+}
+
+impl LazyCase {
+    fn new(label: &'static str, target: usize) -> Self {
+        let (geometry, params) = dam_break(spacing_for(target));
+        let particles = build(&geometry, RHO0);
+        Self {
+            label,
+            n: particles.len(),
+            params,
+            particles: Some(particles),
+            case: None,
+        }
+    }
+
+    fn get(&mut self) -> &mut Case {
+        let (label, params, particles) = (self.label, &self.params, &mut self.particles);
+        self.case.get_or_insert_with(|| {
+            let particles = particles.take().expect("particles not yet used");
+            Case::new(label, params.clone(), particles)
+        })
+    }
+}
+
+/// One group `name` with a benchmark per size, each running `routine` on its case.
+fn stage(
+    c: &mut Criterion,
+    name: &str,
+    cases: &mut [LazyCase],
+    mut routine: impl FnMut(&mut criterion::Bencher<'_>, &mut Case),
+) {
+    let mut group = c.benchmark_group(name);
+    for lazy in cases.iter_mut() {
+        group.throughput(Throughput::Elements(lazy.n as u64));
+        group.bench_function(BenchmarkId::from_parameter(lazy.label), |b| {
+            routine(b, lazy.get())
+        });
+    }
+    group.finish();
+}
+
+fn stages(c: &mut Criterion) {
+    let mut cases: Vec<LazyCase> = sizes()
+        .into_iter()
+        .map(|(label, target)| LazyCase::new(label, target))
+        .collect();
+    let cases = &mut cases[..];
+    // For the `*_in_pool` benchmarks: as many threads as the global pool.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(rayon::current_num_threads())
+        .build()
+        .expect("rayon pool");
+
+    stage(c, "neighbors/update", cases, |b, case| {
+        // The search at r^n (cell grid, counts, CSR rows with their geometry).
+        let mut list = case.sim.neighbors.clone();
+        let (kernel, position) = (&case.sim.kernel, &case.sim.particles.position);
+        let radius = list.radius();
+        b.iter(|| list.build(kernel, black_box(position), radius));
+    });
+    stage(c, "neighbors/evaluate", cases, |b, case| {
+        // Pair geometry of the cached pairs at r* (S3).
+        let mut list = case.list.clone();
+        let (kernel, position) = (&case.sim.kernel, &case.sim.particles.position_star);
+        b.iter(|| list.evaluate(kernel, black_box(position)));
+    });
+    stage(c, "operators/density_summation", cases, |b, case| {
+        let n = case.n();
+        let (list, kernel, mass) = (&case.list, &case.sim.kernel, case.sim.particles.mass);
+        let out = &mut case.reals;
+        b.iter(|| operators::density_summation(list, kernel, mass, 0..n, black_box(out)));
+    });
+    stage(c, "operators/divergence", cases, |b, case| {
+        let n = case.n();
+        let (list, p, params) = (&case.list, &case.sim.particles, &case.sim.params);
+        let density = operator_density(params, &p.density);
+        let out = &mut case.reals;
+        b.iter(|| operators::divergence(list, p.mass, density, &p.velocity_star, 0..n, out));
+    });
+    stage(c, "turbulence/eddy_viscosity", cases, |b, case| {
+        // SPS eddy viscosity of S2 (the default closure) over the fluid rows.
+        let correction = case.correction();
+        let (list, p, params) = (&case.list, &case.sim.particles, &case.sim.params);
+        let fluid = p.fluid();
+        let out = &mut case.reals[fluid.clone()];
+        b.iter(|| {
+            params.method.turbulence.eddy_viscosity(
+                list,
+                &p.velocity,
+                params.spacing,
+                correction,
+                fluid.clone(),
+                out,
+            )
+        });
+    });
+    stage(c, "operators/viscous", cases, |b, case| {
+        // S2's viscous term with `ν0 + ν_t` over the fluid rows.
+        let (list, kernel, p, params) = (
+            &case.list,
+            &case.sim.kernel,
+            &case.sim.particles,
+            &case.sim.params,
+        );
+        let fluid = p.fluid();
+        let density = operator_density(params, &p.density);
+        let (nu0, eddy) = (params.viscosity, &case.eddy);
+        let out = &mut case.vectors[..fluid.len()];
+        b.iter(|| {
+            operators::viscous(
+                list,
+                kernel,
+                p.mass,
+                density,
+                |i| nu0 + eddy[i],
+                &p.velocity,
+                fluid.clone(),
+                out,
+            )
+        });
+    });
+    stage(c, "operators/corrected_gradient", cases, |b, case| {
+        // The Ma (2008) pressure gradient of S7 over the fluid rows.
+        let correction = case.correction();
+        let (list, p, params) = (&case.list, &case.sim.particles, &case.sim.params);
+        let fluid = p.fluid();
+        let density = operator_density(params, &p.density);
+        let out = &mut case.vectors[..fluid.len()];
+        b.iter(|| {
+            operators::gradient(
+                Gradient::CorrectedMa2008,
+                correction,
+                list,
+                &p.pressure,
+                p.mass,
+                density,
+                fluid.clone(),
+                out,
+            )
+        });
+    });
+    stage(c, "free_surface/detect", cases, |b, case| {
+        // As S3: the wall rows, then the fluid rows.
+        let (list, kernel, p, params) = (
+            &case.list,
+            &case.sim.kernel,
+            &case.sim.particles,
+            &case.sim.params,
+        );
+        let flags = &mut case.flags;
+        b.iter(|| {
+            for rows in [p.walls(), p.fluid()] {
+                isph::free_surface::detect(
+                    &params.method.free_surface,
+                    list,
+                    kernel,
+                    params.rest_density,
+                    &p.density,
+                    rows.clone(),
+                    &mut flags[rows],
+                );
+            }
+        });
+    });
+    stage(c, "ppe/source", cases, |b, case| {
+        // S4: ∇·u* and the mixed source.
+        let n = case.n();
+        let (list, p, params, dt) = (
+            &case.list,
+            &case.sim.particles,
+            &case.sim.params,
+            case.report.dt,
+        );
+        let density = operator_density(params, &p.density);
+        let (div, source) = (&mut case.reals, &mut case.source);
+        b.iter(|| {
+            operators::divergence(list, p.mass, density, &p.velocity_star, 0..n, div);
+            params
+                .method
+                .source
+                .evaluate(dt, params.rest_density, &p.density, div, source);
+        });
+    });
+    stage(c, "ppe/assemble", cases, |b, case| {
+        b.iter(|| case.assemble())
+    });
+    stage(c, "ppe/solve", cases, |b, case| {
+        // Includes copying the warm start into x (under 1 % of a solve).
+        b.iter(|| case.solve())
+    });
+    stage(c, "ppe/solve_in_pool", cases, |b, case| {
+        // The same solve inside `ThreadPool::install`: no job injection per parallel call.
+        b.iter_custom(|iters| {
+            pool.install(|| {
+                let start = Instant::now();
+                for _ in 0..iters {
+                    black_box(case.solve());
+                }
+                start.elapsed()
+            })
+        });
+    });
+    stage(c, "step", cases, |b, case| {
+        b.iter(|| case.sim.step().expect("step"))
+    });
+    stage(c, "step_in_pool", cases, |b, case| {
+        let sim = &mut case.sim;
+        b.iter_custom(|iters| {
+            pool.install(|| {
+                let start = Instant::now();
+                for _ in 0..iters {
+                    black_box(sim.step().expect("step"));
+                }
+                start.elapsed()
+            })
+        });
+    });
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default()
+        .sample_size(10)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(3));
+    targets = stages
+}
+criterion_main!(benches);
