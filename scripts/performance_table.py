@@ -96,9 +96,12 @@ def scaling_section(rows):
         bytes_per_iteration = 2 * (12 * nnz + 24 * n) + 28 * 8 * n
         solve = r["stage_s"]["ppe/solve"] / r["steps"]
         achieved = bytes_per_iteration * r["ppe_iterations_mean"] / solve / 1e9
-        out.append("- Jacobi solve at N = %d, %d thread(s): %.2f GB/s moved by the model of %d bytes per "
-                   "iteration, against a triad of %.2f GB/s in the same run (%.2f× the roofline time)." % (
-                       r["n_fluid"], r["threads"], achieved, bytes_per_iteration, r["triad_gb_s"],
+        out.append("- Jacobi solve at N = %d, %d thread(s): %.2f ms per BiCGSTAB iteration; the model's %.1f MB "
+                   "per iteration at the triad's %.2f GB/s would take %.2f ms (time / roofline time = %.2f; "
+                   "below 1, part of the traffic hits the caches)." % (
+                       r["n_fluid"], r["threads"], 1e3 * solve / r["ppe_iterations_mean"],
+                       bytes_per_iteration / 1e6, r["triad_gb_s"],
+                       1e3 * bytes_per_iteration / (r["triad_gb_s"] * 1e9),
                        r["triad_gb_s"] / achieved))
     out.append("")
     return out
@@ -107,11 +110,11 @@ def scaling_section(rows):
 def peer_section(isph_rows, peers):
     out = ["## Side by side with the peers (2D dam break, 1 m × 2 m column, 4 m tank, 0.5 s, 2 threads)", ""]
     out.append("isph (AMG) was run before (a) and after (b) the peers at each resolution; the ratio column "
-               "is each run's wall time over the mean of a and b. `others %` is the CPU share other processes took during a peer run "
+               "is the mean isph (AMG) wall time of a and b over each row's wall time (above 1: isph is slower). `others %` is the CPU share other processes took during a peer run "
                "(../shared/peers); `idle %` the idle share before an isph run.")
     out.append("")
     out.append("| program | scheme | dx m | fluid particles | steps | wall s | fluid particle-steps/s | "
-               "peer wall / isph wall | load |")
+               "isph wall / this wall | load |")
     out.append("|---|---|---|---|---|---|---|---|---|")
     for dx in sorted({round(r["spacing"], 6) for r in isph_rows if r["tag"].startswith("peer_")}, reverse=True):
         mine = [r for r in isph_rows if r["tag"].startswith("peer_") and abs(r["spacing"] - dx) < 1e-9]
@@ -120,7 +123,7 @@ def peer_section(isph_rows, peers):
         for r in mine:
             out.append("| isph (%s) | ISPH, %s | %g | %d | %d | %.1f | %.3g | %.2f | idle %s %% |" % (
                 r["tag"].rsplit("_", 1)[1], r["preconditioner"], dx, r["n_fluid"], r["steps"], r["wall_s"],
-                r["fluid_particle_steps_per_s"], r["wall_s"] / wall, r["idle_before_pct"]))
+                r["fluid_particle_steps_per_s"], wall / r["wall_s"], r["idle_before_pct"]))
         for p in peers:
             if abs(p.get("dx", -1) - dx) > 1e-9:
                 continue
@@ -130,8 +133,26 @@ def peer_section(isph_rows, peers):
             pw = p["wall_steps_s"]
             n = p["particles_fluid"]
             out.append("| %s | %s | %g | %d | %d | %.1f | %.3g | %.2f | others %s %% |" % (
-                name, scheme, dx, n, steps, pw, n * steps / pw if pw else float("nan"), pw / wall,
+                name, scheme, dx, n, steps, pw, n * steps / pw if pw else float("nan"), wall / pw,
                 p.get("others_cpu_pct_during", "?")))
+    out.append("")
+    # Where the gap comes from: steps per 0.5 s and time per step, against each peer.
+    out.append("Where the gap comes from (isph AMG, mean of a and b, against each peer):")
+    out.append("")
+    for dx in sorted({round(r["spacing"], 6) for r in isph_rows if r["tag"].startswith("peer_")}, reverse=True):
+        mine = [r for r in isph_rows if r["tag"].startswith("peer_") and r["tag"][-2:] in ("_a", "_b")
+                and abs(r["spacing"] - dx) < 1e-9]
+        if not mine:
+            continue
+        steps = sum(r["steps"] for r in mine) / len(mine)
+        per_step = sum(r["wall_s"] / r["steps"] for r in mine) / len(mine)
+        solve = sum(r["stage_s"]["ppe/solve"] / r["wall_s"] for r in mine) / len(mine)
+        for p in peers:
+            if abs(p.get("dx", -1) - dx) > 1e-9:
+                continue
+            out.append("- dx = %g m, %s %s: %.1f× the steps, %.1f× the time per step (the PPE solve is %.0f %% "
+                       "of isph's step)." % (dx, p["peer"], p.get("method", p.get("scheme")), steps / p["steps"],
+                                             per_step / (p["wall_steps_s"] / p["steps"]), 100 * solve))
     out.append("")
     return out
 

@@ -24,25 +24,24 @@
 //! `step_in_pool` time the same work inside `ThreadPool::install` (a pool of as many threads),
 //! where nothing is injected (see also tests/no_alloc.rs).
 
+#[path = "../tests/common/dam_break.rs"]
+mod common;
+
+use common::RHO0;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use isph::math::{Real, Vector};
 use isph::neighbors::NeighborList;
 use isph::operators::{self, Correction, DensityField, Gradient};
 use isph::particles::Particles;
 use isph::pressure::assemble::{Assembly, AssemblyParams};
-use isph::pressure::solve::{BiCgStab, Preconditioner, SolveError, SolverParams};
-use isph::setup::{build, Aabb, FluidBlock, Geometry};
-use isph::simulation::{FailurePolicy, Method, OperatorDensity, Params, Simulation, StepReport};
-use isph::stabilization::Stabilization;
-use isph::time_step::TimeStepParams;
+use isph::pressure::solve::{BiCgStab, Preconditioner, SolveError};
+use isph::setup::{build, Geometry};
+use isph::simulation::{OperatorDensity, Params, Simulation, StepReport};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 /// Steps from rest before the benchmarked state (the first solves start from `P = 0`).
 const WARM_UP_STEPS: usize = 5;
-
-/// Rest density `ρ0` [kg m⁻³].
-const RHO0: Real = 1000.0;
 
 /// The sizes to run: label and target number of particles (all kinds).
 fn sizes() -> Vec<(&'static str, usize)> {
@@ -61,63 +60,10 @@ fn spacing_for(target: usize) -> Real {
     1.0 / k.round()
 }
 
-/// Geometry and parameters of the peer dam break at spacing `dx`, with the defaults `isph-cli`
-/// resolves for `cases/dam_break_peer_2d.toml`.
+/// Geometry and parameters of the peer dam break (`cases/dam_break_peer_2d.toml`: a 1 m × 2 m
+/// column in a 4 m × 4 m tank) at spacing `dx`, fluid re-ordered every 50 steps (the CLI default).
 fn dam_break(dx: Real) -> (Geometry<2>, Params<2>) {
-    let h = 1.2 * dx;
-    let g: Real = 9.81;
-    let depth: Real = 2.0;
-    let tank = Aabb {
-        min: Vector::<2>::zeros(),
-        max: Vector::<2>::new(4.0, 4.0),
-    };
-    let geometry = Geometry {
-        spacing: dx,
-        tank,
-        dummy_layers: (2.0 * h / dx - 1e-9).ceil() as usize,
-        fluid: vec![FluidBlock {
-            region: Aabb {
-                min: tank.min,
-                max: Vector::<2>::new(1.0, depth),
-            },
-            velocity: Vector::<2>::zeros(),
-        }],
-        paddle: None,
-        solids: Vec::new(),
-    };
-    let extent = tank.max - tank.min;
-    let mut domain = Aabb {
-        min: tank.min - Vector::<2>::repeat(4.0 * h),
-        max: tank.max + Vector::<2>::repeat(4.0 * h),
-    };
-    domain.max[1] = tank.max[1] + extent.max();
-    let params = Params {
-        rest_density: RHO0,
-        viscosity: 1e-6,
-        gravity: Vector::<2>::new(0.0, -g),
-        spacing: dx,
-        smoothing_length: h,
-        method: Method::preset(Stabilization::Hybrid),
-        solver: SolverParams {
-            rel_tol: 1e-7,
-            abs_tol: 1e-9,
-            max_iters: 2000,
-            preconditioner: Preconditioner::Jacobi,
-        },
-        on_solver_failure: FailurePolicy::Warn,
-        time_step: TimeStepParams {
-            cfl: 0.1,
-            viscous: 0.125,
-            force: 0.25,
-            dt_max: 1e-3,
-            velocity_scale: 2.0 * (g * depth).sqrt(),
-        },
-        reorder_interval: 50,
-        spill_height: tank.max[1],
-        damping: Vec::new(),
-        domain,
-    };
-    (geometry, params)
+    common::dam_break([4.0, 4.0], [1.0, 2.0], dx, 50, Preconditioner::Jacobi)
 }
 
 /// The operator density of the method (`ρ0` by default).

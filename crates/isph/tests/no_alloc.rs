@@ -10,12 +10,13 @@
 // the four forwarding methods of `Counting` below.
 #![allow(unsafe_code)]
 
-use isph::math::{Real, Vector};
-use isph::pressure::solve::{Preconditioner, SolverParams};
-use isph::setup::{build, Aabb, FluidBlock, Geometry};
-use isph::simulation::{FailurePolicy, Method, Params, Simulation};
-use isph::stabilization::Stabilization;
-use isph::time_step::TimeStepParams;
+#[path = "common/dam_break.rs"]
+mod common;
+
+use isph::math::Real;
+use isph::pressure::solve::Preconditioner;
+use isph::setup::build;
+use isph::simulation::Simulation;
 use rayon::prelude::*;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::backtrace::Backtrace;
@@ -106,60 +107,14 @@ static GLOBAL: Counting = Counting;
 /// Fluid is re-ordered every 10 steps so that the audited steps include a re-ordering.
 fn dam_break(cells: usize, preconditioner: Preconditioner) -> Simulation<2> {
     let a: Real = 0.05715;
-    let dx = a / cells as Real;
-    let h = 1.2 * dx;
-    let g: Real = 9.81;
-    let tank = Aabb {
-        min: Vector::<2>::zeros(),
-        max: Vector::<2>::new(7.0 * a, 2.5 * a),
-    };
-    let geometry = Geometry {
-        spacing: dx,
-        tank,
-        dummy_layers: (2.0 * h / dx - 1e-9).ceil() as usize,
-        fluid: vec![FluidBlock {
-            region: Aabb {
-                min: tank.min,
-                max: Vector::<2>::new(a, 2.0 * a),
-            },
-            velocity: Vector::<2>::zeros(),
-        }],
-        paddle: None,
-        solids: Vec::new(),
-    };
-    let extent = tank.max - tank.min;
-    let mut domain = Aabb {
-        min: tank.min - Vector::<2>::repeat(4.0 * h),
-        max: tank.max + Vector::<2>::repeat(4.0 * h),
-    };
-    domain.max[1] = tank.max[1] + extent.max();
-    let params = Params {
-        rest_density: 1000.0,
-        viscosity: 1e-6,
-        gravity: Vector::<2>::new(0.0, -g),
-        spacing: dx,
-        smoothing_length: h,
-        method: Method::preset(Stabilization::Hybrid),
-        solver: SolverParams {
-            rel_tol: 1e-7,
-            abs_tol: 1e-9,
-            max_iters: 2000,
-            preconditioner,
-        },
-        on_solver_failure: FailurePolicy::Warn,
-        time_step: TimeStepParams {
-            cfl: 0.1,
-            viscous: 0.125,
-            force: 0.25,
-            dt_max: 1e-3,
-            velocity_scale: 2.0 * (g * 2.0 * a).sqrt(),
-        },
-        reorder_interval: 10,
-        spill_height: tank.max[1],
-        damping: Vec::new(),
-        domain,
-    };
-    Simulation::new(params, build(&geometry, 1000.0))
+    let (geometry, params) = common::dam_break(
+        [7.0 * a, 2.5 * a],
+        [a, 2.0 * a],
+        a / cells as Real,
+        10,
+        preconditioner,
+    );
+    Simulation::new(params, build(&geometry, common::RHO0))
 }
 
 /// Steps taken before the audit (every buffer reaches its working size).
