@@ -7,6 +7,7 @@
 #   bash scripts/performance.sh          # everything (about 30 min on 2 cores; PySPH at dx = 0.01 m
 #                                        # alone takes about 6 min)
 #   QUICK=1 bash scripts/performance.sh  # scaling at 10 k and 100 k only, peers at dx = 0.02 m
+#   PEERS_ONLY=1 bash scripts/performance.sh  # the peer comparison only; keeps the scaling rows in $OUT
 #
 # The peers must be installed first (once):
 #   bash ../shared/peers/splishsplash/run.sh install
@@ -20,7 +21,15 @@ PEERS=${PEERS:-$ROOT/../shared/peers}
 OUT=${OUT:-$ROOT/target/performance}
 QUICK=${QUICK:-0}
 mkdir -p "$OUT"
-: > "$OUT/isph.jsonl"
+PEERS_ONLY=${PEERS_ONLY:-0}
+if [ "$PEERS_ONLY" = 1 ]; then
+  # Keep the scaling rows of the last full run; only the peer comparison is run again.
+  touch "$OUT/isph.jsonl"
+  grep -v '"tag":"peer_' "$OUT/isph.jsonl" > "$OUT/isph.jsonl.keep" || true
+  mv "$OUT/isph.jsonl.keep" "$OUT/isph.jsonl"
+else
+  : > "$OUT/isph.jsonl"
+fi
 rm -f "$OUT/peers/splishsplash/results.jsonl" "$OUT/peers/pysph/results.jsonl"
 cargo build --release --manifest-path "$ROOT/Cargo.toml"
 ISPH="$ROOT/target/release/isph"
@@ -39,6 +48,7 @@ bench() {
 # 1. Scaling: N, steps timed after 3 warm-up steps.
 SIZES="10000:20 100000:10"
 [ "$QUICK" = 1 ] || SIZES="$SIZES 1000000:3"
+[ "$PEERS_ONLY" = 1 ] && SIZES=""
 for size in $SIZES; do
   n=${size%%:*} k=${size##*:}
   for pre in amg:10 jacobi; do
@@ -62,6 +72,9 @@ for dx in $DXS; do
     bash "$PEERS/splishsplash/run.sh" bench "cmp"
   env -u OUT THREADS=2 TRIES=1 CASES="sisph:$dx" PEERS_OUT="$OUT/peers" bash "$PEERS/pysph/run.sh" bench "cmp"
   bench "peer_dx${dx}_b" 2 --particles "$n" --preconditioner amg:10
+  # The same case at C_CFL = 0.2 (twice the default; docs/theory.md §8 and §10 measure it).
+  sed 's/^\[fluid\]/[time]\ncfl = 0.2\n\n[fluid]/' "$ROOT/cases/dam_break_peer_2d.toml" > "$OUT/peer_cfl02.toml"
+  bench "peer_dx${dx}_cfl02" 2 "$OUT/peer_cfl02.toml" --particles "$n" --preconditioner amg:10
   [ "$dx" = 0.02 ] && bench "peer_dx${dx}_jacobi" 2 --particles "$n" --preconditioner jacobi
 done
 

@@ -147,9 +147,17 @@ pub struct TimeSpec {
     pub force: Real,
     /// Largest time step Δt_max [s]. Default 1e-3.
     pub dt_max: Real,
-    /// Velocity scale u_ref [m s⁻¹] bounding u_max from below. Default 2 √(g H) with H the height
-    /// of the tallest fluid region.
+    /// Velocity scale u_ref [m s⁻¹]: the floor below and the blow-up guard (50 u_ref). Default
+    /// 2 √(g H) with H the height of the tallest fluid region.
     pub velocity_scale: Option<Real>,
+    /// Velocity floor φ [-], in [0, 1]: the CFL limit uses max(u_max, φ u_ref). Default 1 (water
+    /// at rest steps as a dam-break flow of depth H would); 0 takes the real u_max, and then
+    /// `surface_mode = 0.0125` keeps water at rest stable (docs/theory.md §8, §10).
+    pub velocity_floor: Real,
+    /// Surface-mode coefficient C_s [-], in [1e-4, 1]: Δt ≤ C_s √(h/|g|). Water at rest grows a
+    /// particle-scale surface mode above C_s ≈ 0.015 (measured, docs/theory.md §10). Default 1,
+    /// which leaves it to Δt_max: the smaller steps it gives made floating bodies fail (§10).
+    pub surface_mode: Real,
 }
 
 impl Default for TimeSpec {
@@ -160,6 +168,8 @@ impl Default for TimeSpec {
             force: 0.25,
             dt_max: 1e-3,
             velocity_scale: None,
+            velocity_floor: 1.0,
+            surface_mode: 1.0,
         }
     }
 }
@@ -663,6 +673,8 @@ impl Case {
                 velocity_scale: t
                     .velocity_scale
                     .unwrap_or_else(|| self.default_velocity_scale()),
+                velocity_floor: t.velocity_floor,
+                surface_mode: t.surface_mode,
             },
             reorder_interval: self.method.reorder_interval,
             spill_height: tank.max[D - 1],

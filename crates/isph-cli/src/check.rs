@@ -141,6 +141,8 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
     if let Some(u) = t.velocity_scale {
         positive("time.velocity_scale", u)?;
     }
+    in_range("time.velocity_floor", t.velocity_floor, 0.0, 1.0)?;
+    in_range("time.surface_mode", t.surface_mode, 1e-4, 1.0)?;
     let s = &c.solver;
     in_range("solver.rel_tol", s.rel_tol(), 1e-15, 0.1)?;
     in_range("solver.abs_tol", s.abs_tol, 0.0, 1e6)?;
@@ -294,7 +296,9 @@ pub fn summary(loaded: &LoadedCase) -> String {
     let p = &resolved.params;
     let h = p.smoothing_length;
     let support_particles = std::f64::consts::PI * (2.0 * h / p.spacing).powi(2);
-    let dt0 = p.time_step.select(h, 0.0, p.viscosity, p.gravity.norm());
+    let dt0 = p
+        .time_step
+        .select(h, 0.0, p.viscosity, p.gravity.norm(), p.gravity.norm());
     let n = particles.len();
     let mut s = String::new();
     let _ = writeln!(s, "case        {} ({})", loaded.name, loaded.file.display());
@@ -321,12 +325,13 @@ pub fn summary(loaded: &LoadedCase) -> String {
     );
     let _ = writeln!(
         s,
-        "time        end {} s, output every {} s, initial Δt ≈ {:.3e} s ({:?} limit, u_ref = {:.3} m/s) → ≈ {:.0} steps",
+        "time        end {} s, output every {} s, initial Δt ≈ {:.3e} s ({:?} limit, u_ref = {:.3} m/s, floor {} u_ref) → ≈ {:.0} steps",
         c.end_time,
         resolved.output_interval,
         dt0.dt,
         dt0.limit,
         p.time_step.velocity_scale,
+        p.time_step.velocity_floor,
         c.end_time / dt0.dt
     );
     let _ = writeln!(

@@ -260,6 +260,21 @@ fn bad_case_files_are_rejected_with_file_line_and_field() {
         sensor.contains("field `probes.pressure.0.sensor_size`") && sensor.contains("wall sensor"),
         "{sensor}"
     );
+    for (key, value, range) in [
+        ("velocity_floor", "1.5", "[0, 1]"),
+        ("surface_mode", "0.0", "[0.0001, 1]"),
+    ] {
+        let e = bad(|t| {
+            t.replace(
+                "[particles]",
+                &format!("[time]\n{key} = {value}\n\n[particles]"),
+            )
+        });
+        assert!(
+            e.contains(&format!("field `time.{key}`")) && e.contains(range),
+            "{e}"
+        );
+    }
 }
 
 #[test]

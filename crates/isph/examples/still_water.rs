@@ -49,6 +49,8 @@ fn main() {
             force: 0.25,
             dt_max: 1e-3,
             velocity_scale: (g * depth).sqrt(),
+            velocity_floor: 1.0,
+            surface_mode: 1.0,
         },
         reorder_interval: 50,
         spill_height: 1.0,

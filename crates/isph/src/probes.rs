@@ -272,6 +272,8 @@ mod tests {
                 force: 0.25,
                 dt_max: 1e-3,
                 velocity_scale: 2.0,
+                velocity_floor: 1.0,
+                surface_mode: 1.0,
             },
             reorder_interval: 0,
             spill_height: 0.6,

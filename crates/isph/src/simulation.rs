@@ -450,6 +450,7 @@ impl<const D: usize> Simulation<D> {
             u_max,
             self.params.viscosity,
             self.f_max,
+            self.params.gravity.norm(),
         ))
     }
 

@@ -14,10 +14,17 @@ pub struct TimeStepParams {
     pub force: Real,
     /// Upper bound `Δt_max` [s].
     pub dt_max: Real,
-    /// Velocity scale `u_ref` [m s⁻¹] that bounds `u_max` from below, `2 √(g H_ref)` (the CLI
-    /// default) for a case with depth scale `H_ref`, so that water at rest does not take huge
-    /// steps.
+    /// Velocity scale `u_ref` [m s⁻¹] of the case, `2 √(g H_ref)` (the CLI default) for a case
+    /// with depth scale `H_ref`: it sets the velocity floor below and the blow-up guard
+    /// (`simulation::BLOW_UP_SPEED_RATIO`).
     pub velocity_scale: Real,
+    /// Velocity floor `φ` [-], as a fraction of `u_ref`: the CFL limit uses `max(u_max, φ u_ref)`,
+    /// so that water at rest does not take huge steps. 1 steps water at rest as a dam-break flow
+    /// of depth `H_ref` would; 0 takes the real `u_max` (docs/theory.md §8, §10).
+    pub velocity_floor: Real,
+    /// Surface-mode coefficient `C_s` [-] of the limit `C_s √(h/|g|)`: water at rest grows a
+    /// particle-scale surface mode above `C_s ≈ 0.015`, whatever its depth (docs/theory.md §10).
+    pub surface_mode: Real,
 }
 
 /// The limits that bound one step, and the one that binds.
@@ -32,24 +39,26 @@ pub struct TimeStep {
 /// The constraint that selected `Δt`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum TimeStepLimit {
-    /// `C_CFL h / max(u_max, u_ref)`.
+    /// `C_CFL h / max(u_max, φ u_ref)`.
     Cfl,
     /// `C_ν h² / ν`.
     Viscous,
     /// `C_f √(h / |f|_max)`.
     Force,
+    /// `C_s √(h / |g|)`.
+    SurfaceMode,
     /// `Δt_max`.
     Maximum,
 }
 
 impl TimeStepParams {
-    /// `Δt = min(C_CFL h / max(u_max, u_ref), C_ν h²/ν, C_f √(h/|f|_max), Δt_max)` (eq. 8.1),
-    /// with smoothing length `h` [m], fastest particle `u_max` [m s⁻¹], viscosity `ν` [m² s⁻¹] and
-    /// largest non-pressure acceleration `f_max` [m s⁻²].
-    pub fn select(&self, h: Real, u_max: Real, nu: Real, f_max: Real) -> TimeStep {
+    /// `Δt = min(C_CFL h / max(u_max, φ u_ref), C_ν h²/ν, C_f √(h/|f|_max), C_s √(h/|g|), Δt_max)`
+    /// (eq. 8.1), with smoothing length `h` [m], fastest particle `u_max` [m s⁻¹], viscosity `ν`
+    /// [m² s⁻¹], largest non-pressure acceleration `f_max` [m s⁻²] and gravity `|g|` [m s⁻²].
+    pub fn select(&self, h: Real, u_max: Real, nu: Real, f_max: Real, g: Real) -> TimeStep {
         let candidates = [
             (
-                self.cfl * h / u_max.max(self.velocity_scale),
+                self.cfl * h / u_max.max(self.velocity_floor * self.velocity_scale),
                 TimeStepLimit::Cfl,
             ),
             (
@@ -67,6 +76,14 @@ impl TimeStepParams {
                     Real::INFINITY
                 },
                 TimeStepLimit::Force,
+            ),
+            (
+                if g > 0.0 {
+                    self.surface_mode * (h / g).sqrt()
+                } else {
+                    Real::INFINITY
+                },
+                TimeStepLimit::SurfaceMode,
             ),
             (self.dt_max, TimeStepLimit::Maximum),
         ];
@@ -96,19 +113,46 @@ mod tests {
             force: 0.25,
             dt_max: 1e-3,
             velocity_scale: 1.0,
+            velocity_floor: 1.0,
+            surface_mode: 1.0,
         };
         let h = 0.01;
-        let s = p.select(h, 0.5, 1e-6, 9.81);
+        let s = p.select(h, 0.5, 1e-6, 9.81, 9.81);
         assert_eq!(s.limit, TimeStepLimit::Cfl);
         assert!(
             (s.dt - 0.1 * 0.01 / 1.0).abs() < 1e-15,
             "u_ref bounds u_max from below"
         );
-        let fast = p.select(h, 5.0, 1e-6, 9.81);
+        let fast = p.select(h, 5.0, 1e-6, 9.81, 9.81);
         assert!((fast.dt - 0.1 * 0.01 / 5.0).abs() < 1e-15);
-        let viscous = p.select(h, 0.5, 1.0, 9.81);
+        let viscous = p.select(h, 0.5, 1.0, 9.81, 9.81);
         assert_eq!(viscous.limit, TimeStepLimit::Viscous);
-        let slow = TimeStepParams { dt_max: 1e-5, ..p }.select(h, 0.0, 0.0, 0.0);
+        let slow = TimeStepParams { dt_max: 1e-5, ..p }.select(h, 0.0, 0.0, 0.0, 0.0);
         assert_eq!(slow.limit, TimeStepLimit::Maximum);
+        let half = TimeStepParams {
+            velocity_floor: 0.5,
+            dt_max: 1.0,
+            ..p
+        };
+        assert!(
+            (half.select(h, 0.1, 1e-6, 9.81, 9.81).dt - 0.1 * 0.01 / 0.5).abs() < 1e-15,
+            "the floor is φ u_ref"
+        );
+        let none = TimeStepParams {
+            velocity_floor: 0.0,
+            dt_max: 1.0,
+            ..p
+        };
+        assert!(
+            (none.select(h, 0.5, 1e-6, 9.81, 9.81).dt - 0.1 * 0.01 / 0.5).abs() < 1e-15,
+            "without a floor the real u_max binds"
+        );
+        let surface = TimeStepParams {
+            surface_mode: 0.0125,
+            ..none
+        }
+        .select(h, 0.0, 1e-6, 9.81, 9.81);
+        assert_eq!(surface.limit, TimeStepLimit::SurfaceMode);
+        assert!((surface.dt - 0.0125 * (0.01_f64 / 9.81).sqrt()).abs() < 1e-15);
     }
 }

@@ -68,6 +68,8 @@ pub fn dam_break(
             force: 0.25,
             dt_max: 1e-3,
             velocity_scale: 2.0 * (g * column[1]).sqrt(),
+            velocity_floor: 1.0,
+            surface_mode: 1.0,
         },
         reorder_interval,
         spill_height: tank.max[1],
