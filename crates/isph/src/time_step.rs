@@ -129,27 +129,24 @@ mod tests {
         assert_eq!(viscous.limit, TimeStepLimit::Viscous);
         let slow = TimeStepParams { dt_max: 1e-5, ..p }.select(h, 0.0, 0.0, 0.0, 0.0);
         assert_eq!(slow.limit, TimeStepLimit::Maximum);
-        let half = TimeStepParams {
-            velocity_floor: 0.5,
-            dt_max: 1.0,
-            ..p
-        };
-        assert!(
-            (half.select(h, 0.1, 1e-6, 9.81, 9.81).dt - 0.1 * 0.01 / 0.5).abs() < 1e-15,
-            "the floor is φ u_ref"
-        );
-        let none = TimeStepParams {
+        // (φ, u_max, expected Δt): the floor φ u_ref binds below it, the real u_max above.
+        for (floor, u_max, dt) in [(0.5, 0.1, 0.1 * 0.01 / 0.5), (0.0, 0.5, 0.1 * 0.01 / 0.5)] {
+            let floored = TimeStepParams {
+                velocity_floor: floor,
+                dt_max: 1.0,
+                ..p
+            };
+            let got = floored.select(h, u_max, 1e-6, 9.81, 9.81).dt;
+            assert!(
+                (got - dt).abs() < 1e-15,
+                "φ = {floor}: Δt {got}, expected {dt}"
+            );
+        }
+        let surface = TimeStepParams {
             velocity_floor: 0.0,
             dt_max: 1.0,
-            ..p
-        };
-        assert!(
-            (none.select(h, 0.5, 1e-6, 9.81, 9.81).dt - 0.1 * 0.01 / 0.5).abs() < 1e-15,
-            "without a floor the real u_max binds"
-        );
-        let surface = TimeStepParams {
             surface_mode: 0.0125,
-            ..none
+            ..p
         }
         .select(h, 0.0, 1e-6, 9.81, 9.81);
         assert_eq!(surface.limit, TimeStepLimit::SurfaceMode);

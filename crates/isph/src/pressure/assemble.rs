@@ -20,7 +20,7 @@
 use super::csr::Csr;
 use crate::kernel::Kernel;
 use crate::math::{par_rows_mut, prefix_sum, Real, Vector};
-use crate::neighbors::NeighborList;
+use crate::neighbors::{NeighborList, PairGeometry};
 use crate::operators::{
     laplacian_coefficient, ma_weight, moment_inverse, Correction, DensityField,
 };
@@ -123,7 +123,6 @@ impl Assembly {
         b: &[Real],
     ) {
         let n = particles.len();
-        let fluid = particles.fluid();
         let side = SIDE_TOLERANCE * kernel.smoothing_length();
         self.wet.resize(n, false);
         self.wet.par_iter_mut().enumerate().for_each(|(i, wet)| {
@@ -147,7 +146,13 @@ impl Assembly {
                 *len = match kinds[i] {
                     RowKind::Dirichlet => 1,
                     RowKind::Dummy => 2,
-                    _ => 1 + list.row(i).0.len(),
+                    kind => {
+                        let (js, geo) = list.row(i);
+                        let kept = js.iter().zip(geo).filter(|&(&j, g)| {
+                            stores(kind, particles, wet, side, i, j as usize, g)
+                        });
+                        1 + kept.count()
+                    }
                 };
             });
         prefix_sum(&self.lengths, &mut self.matrix.row_ptr);
@@ -159,7 +164,6 @@ impl Assembly {
         let mass = particles.mass;
         let rho0 = params.rest_density;
         let g = params.gravity;
-        let is_fluid = |j: usize| fluid.contains(&j);
         let Csr { row_ptr, col, val } = &mut self.matrix;
         par_rows_mut(row_ptr, col, val, &mut self.rhs, &|i, cols, vals, rhs| {
             let (js, geo) = list.row(i);
@@ -182,7 +186,10 @@ impl Assembly {
                 }
                 RowKind::Laplacian => {
                     let mut diag = 0.0;
-                    for (k, (&j, g)) in js.iter().zip(geo).enumerate() {
+                    let kept = js.iter().zip(geo).filter(|&(&j, g)| {
+                        stores(RowKind::Laplacian, particles, wet, side, i, j as usize, g)
+                    });
+                    for (k, (&j, g)) in kept.enumerate() {
                         let a = laplacian_coefficient(
                             g,
                             mass,
@@ -203,12 +210,11 @@ impl Assembly {
                         .expect("row_kind checked the moment matrix");
                     let n_w = particles.normal[i];
                     let mut diag = 0.0;
-                    for (k, (&j, g)) in js.iter().zip(geo).enumerate() {
-                        let c = if include(j as usize) && g.w > 0.0 {
-                            n_w.dot(&(minv * ma_weight(g, params.correction.eta2)))
-                        } else {
-                            0.0
-                        };
+                    let kept = js.iter().zip(geo).filter(|&(&j, g)| {
+                        stores(RowKind::Neumann, particles, wet, side, i, j as usize, g)
+                    });
+                    for (k, (&j, g)) in kept.enumerate() {
+                        let c = n_w.dot(&(minv * ma_weight(g, params.correction.eta2)));
                         cols[k + 1] = j;
                         vals[k + 1] = -c;
                         diag += c;
@@ -219,14 +225,20 @@ impl Assembly {
                 RowKind::Extrapolation => {
                     let mut diag = 0.0;
                     let mut r = 0.0;
-                    for (k, (&j, g)) in js.iter().zip(geo).enumerate() {
-                        let j = j as usize;
-                        let w = if is_fluid(j) && in_front(particles, i, j, side) {
-                            g.w
-                        } else {
-                            0.0
-                        };
-                        cols[k + 1] = j as u32;
+                    let kept = js.iter().zip(geo).filter(|&(&j, g)| {
+                        stores(
+                            RowKind::Extrapolation,
+                            particles,
+                            wet,
+                            side,
+                            i,
+                            j as usize,
+                            g,
+                        )
+                    });
+                    for (k, (&j, g)) in kept.enumerate() {
+                        let w = g.w;
+                        cols[k + 1] = j;
                         vals[k + 1] = -w;
                         diag += w;
                         r += w * rho0 * a_dyn.dot(&g.r_ij);
@@ -255,6 +267,30 @@ fn has_fluid_neighbour<const D: usize>(
         let j = j as usize;
         g.w > 0.0 && fluid.contains(&j) && in_front(particles, i, j, side)
     })
+}
+
+/// Whether neighbour `j` of row `i`, of kind `kind`, has a coefficient in the matrix: inside the
+/// kernel support (the search skin, `2h ≤ r < 2h + skin`, has `W = ∇W = 0`), and for wall rows
+/// one of the particles the row uses. The matrix stores only these, so skin pairs and left-out
+/// neighbours cost neither memory nor traffic in the solve (about a third of the pairs at a skin
+/// of `h/2`).
+fn stores<const D: usize>(
+    kind: RowKind,
+    particles: &Particles<D>,
+    wet: &[bool],
+    side: Real,
+    i: usize,
+    j: usize,
+    g: &PairGeometry<D>,
+) -> bool {
+    match kind {
+        RowKind::Laplacian => g.f != 0.0,
+        RowKind::Neumann => g.w > 0.0 && neumann_neighbour(particles, wet, i, j, side),
+        RowKind::Extrapolation => {
+            g.w > 0.0 && particles.fluid().contains(&j) && in_front(particles, i, j, side)
+        }
+        RowKind::Dirichlet | RowKind::Dummy => false,
+    }
 }
 
 /// Whether `j` enters the Neumann row of wall particle `w`: wet and on its fluid side.
