@@ -73,7 +73,7 @@ for dx in $DXS; do
   env -u OUT THREADS=2 TRIES=1 CASES="sisph:$dx" PEERS_OUT="$OUT/peers" bash "$PEERS/pysph/run.sh" bench "cmp"
   bench "peer_dx${dx}_b" 2 --particles "$n" --preconditioner amg:10
   # The same case at C_CFL = 0.2 (twice the default; docs/theory.md §8 and §10 measure it).
-  sed 's/^\[fluid\]/[time]\ncfl = 0.2\n\n[fluid]/' "$ROOT/cases/dam_break_peer_2d.toml" > "$OUT/peer_cfl02.toml"
+  sed 's/^\[time\]/[time]\ncfl = 0.2/' "$ROOT/cases/dam_break_peer_2d.toml" > "$OUT/peer_cfl02.toml"
   bench "peer_dx${dx}_cfl02" 2 "$OUT/peer_cfl02.toml" --particles "$n" --preconditioner amg:10
   [ "$dx" = 0.02 ] && bench "peer_dx${dx}_jacobi" 2 --particles "$n" --preconditioner jacobi
 done
