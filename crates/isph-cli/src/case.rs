@@ -162,14 +162,15 @@ pub struct TimeSpec {
 
 impl Default for TimeSpec {
     fn default() -> Self {
+        let d = TimeStepParams::standard(0.0);
         Self {
-            cfl: 0.1,
-            viscous: 0.125,
-            force: 0.25,
-            dt_max: 1e-3,
+            cfl: d.cfl,
+            viscous: d.viscous,
+            force: d.force,
+            dt_max: d.dt_max,
             velocity_scale: None,
-            velocity_floor: 1.0,
-            surface_mode: 1.0,
+            velocity_floor: d.velocity_floor,
+            surface_mode: d.surface_mode,
         }
     }
 }

@@ -52,6 +52,21 @@ pub enum TimeStepLimit {
 }
 
 impl TimeStepParams {
+    /// The defaults of method.md §10 and docs/theory.md §8 for a case of velocity scale
+    /// `u_ref` [m s⁻¹]: `C_CFL = 0.1`, `C_ν = 0.125`, `C_f = 0.25`, `Δt_max = 10⁻³ s`, floor
+    /// `φ = 1`, `C_s = 1` (the surface-mode limit left to `Δt_max`).
+    pub fn standard(velocity_scale: Real) -> Self {
+        Self {
+            cfl: 0.1,
+            viscous: 0.125,
+            force: 0.25,
+            dt_max: 1e-3,
+            velocity_scale,
+            velocity_floor: 1.0,
+            surface_mode: 1.0,
+        }
+    }
+
     /// `Δt = min(C_CFL h / max(u_max, φ u_ref), C_ν h²/ν, C_f √(h/|f|_max), C_s √(h/|g|), Δt_max)`
     /// (eq. 8.1), with smoothing length `h` [m], fastest particle `u_max` [m s⁻¹], viscosity `ν`
     /// [m² s⁻¹], largest non-pressure acceleration `f_max` [m s⁻²] and gravity `|g|` [m s⁻²].
@@ -107,15 +122,7 @@ mod tests {
 
     #[test]
     fn the_smallest_limit_binds() {
-        let p = TimeStepParams {
-            cfl: 0.1,
-            viscous: 0.125,
-            force: 0.25,
-            dt_max: 1e-3,
-            velocity_scale: 1.0,
-            velocity_floor: 1.0,
-            surface_mode: 1.0,
-        };
+        let p = TimeStepParams::standard(1.0);
         let h = 0.01;
         let s = p.select(h, 0.5, 1e-6, 9.81, 9.81);
         assert_eq!(s.limit, TimeStepLimit::Cfl);
