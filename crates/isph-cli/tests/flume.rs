@@ -410,6 +410,7 @@ vtk = false
     let loaded = parse(text, Path::new("roll.toml"));
     let (mut sim, _) = loaded.case.simulation().unwrap();
     let mut roll = Vec::new();
+    let mut held_moment = Vec::new();
     while sim.time < 3.8 {
         let r = sim.step().unwrap_or_else(|e| panic!("{e}"));
         assert!(r.coupling_converged, "coupling failed at t = {}", sim.time);
@@ -417,9 +418,26 @@ vtk = false
         if sim.time <= 3.0 {
             // Held: the pose is the smoothstep to the release heel.
             assert!((s.angle - 0.1 * isph::waves::smooth_ramp(sim.time / 1.5)).abs() < 1e-9);
+            if sim.time > 2.5 {
+                held_moment.push(sim.bodies.list[1].load.moment);
+            }
         }
         roll.push((sim.time, s.angle));
     }
+    // Static restoring moment of the held box over its last 0.5 s: a wall-sided box heeled by θ
+    // has GZ = sin θ (GM + BM tan²θ / 2) with BM = B²/(12 d) = 0.133 m, so
+    // M = −ρ0 g (B d) GZ = −3.29 N m/m at 0.1 rad. Tolerance 10 %: the draft is Δx/2 deeper than
+    // Archimedes' (the free-surface offset, docs/theory.md §12.2) and the mean keeps what is left
+    // of the heeling waves. The convex-corner Neumann rows once made this +1.0 N m/m
+    // (docs/theory.md §6.3).
+    let theta: Real = 0.1;
+    let gz = theta.sin() * (0.0833 + 0.5 * (0.16 / 1.2) * theta.tan().powi(2));
+    let hydrostatic = -RHO * G * 0.04 * gz;
+    let mean = held_moment.iter().sum::<Real>() / held_moment.len() as Real;
+    assert!(
+        (mean - hydrostatic).abs() < 0.1 * hydrostatic.abs(),
+        "held moment {mean} N m/m, hydrostatic {hydrostatic} N m/m"
+    );
     // First swing to the other side after the release: its extreme and when it is reached.
     let (t_min, a_min) =
         roll.iter()
@@ -441,6 +459,57 @@ vtk = false
     assert!(
         (0.42..0.8).contains(&half),
         "roll half-period {half} s (dry 0.45 s)"
+    );
+}
+
+#[test]
+fn no_wall_row_of_a_box_extrapolates_from_its_neighbours() {
+    // The lower corners of a surface-piercing box are convex: fluid round two faces, normal along
+    // the diagonal. Their Neumann rows (eq. 6.4) weighted one fluid neighbour 3.5 times the
+    // diagonal and two neighbours with the wrong sign, and drove the pressure spikes of floating
+    // boxes (docs/theory.md §6.3). A wall row that is kept must be dominant: after row scaling
+    // its off-diagonal weights sum to −1, and their magnitudes to at most 1/0.5 = 2 (the bound
+    // MIN_NEUMANN_DOMINANCE). With the old bound of 0.1 the lower-left corner row summed to 4.2
+    // here (7.7 on the light box of docs/theory.md §6.3), the largest other wall row to 1.1.
+    let loaded = parse(
+        &still_tank(
+            r#"
+[[structure]]
+name = "box"
+rectangle = { min = [0.46, 0.26], max = [0.76, 0.46] }
+motion = { floating = { density = 500.0, free = ["heave"], release = { angle = 0.0, offset = [0.0, -0.007], time = 0.2 } } }
+"#,
+        ),
+        Path::new("box.toml"),
+    );
+    let (mut sim, _) = loaded.case.simulation().unwrap();
+    // Lowered by 0.35 Δx over 0.1 s and held: the corners sit off the fluid lattice, as a
+    // floating box's do (on the lattice the corner rows happen to be dominant).
+    while sim.time < 0.15 {
+        sim.step().unwrap_or_else(|e| panic!("{e}"));
+    }
+    let matrix = sim.ppe_matrix();
+    let mut worst: (Real, usize) = (0.0, 0);
+    for w in sim.particles.walls() {
+        let (cols, vals) = matrix.row(w);
+        let spread: Real = cols
+            .iter()
+            .zip(vals)
+            .filter(|&(&j, _)| j as usize != w)
+            .map(|(_, v)| v.abs())
+            .sum();
+        if spread > worst.0 {
+            worst = (spread, w);
+        }
+    }
+    let r = sim.particles.position_star[worst.1];
+    assert!(
+        worst.0 <= 2.0 + 1e-9,
+        "wall row {} at ({:.3}, {:.3}) m sums |off-diagonal| to {}",
+        worst.1,
+        r[0],
+        r[1],
+        worst.0
     );
 }
 

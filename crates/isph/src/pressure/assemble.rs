@@ -89,9 +89,15 @@ pub struct Assembly {
     pub rhs: Vec<Real>,
 }
 
-/// Minimum ratio of a Neumann row's diagonal to the sum of its |coefficients| before the row
-/// falls back to hydrostatic extrapolation (a weak diagonal means a one-sided, ill-posed row).
-const MIN_NEUMANN_DOMINANCE: Real = 0.1;
+/// Minimum ratio `Σ_j c_wj / Σ_j |c_wj|` of a Neumann row (its diagonal over the sum of its
+/// |coefficients|) before the row falls back to hydrostatic extrapolation. The ratio is 1 when
+/// every neighbour pulls the wall pressure the same way; below it the corrected gradient
+/// extrapolates from a one-sided stencil. On a flat or concave wall it is above 0.7; at the
+/// convex corner of a body (diagonal normal, fluid round two faces) it fell to 0.13, and such a
+/// row passed the old bound of 0.1 with neighbour weights up to 3.5 times its diagonal: at
+/// Δt = 0.62 ms its pressure reached −1.5·10⁵ Pa and threw a light floating box about at
+/// 300 m/s² (docs/theory.md §6.3). 0.5 lies in the gap between the two populations.
+const MIN_NEUMANN_DOMINANCE: Real = 0.5;
 
 /// How far behind a wall particle's face line, in smoothing lengths, a neighbour may lie and
 /// still count as being on its fluid side (see [`in_front`]): `0.6 h` (0.72 Δx at h = 1.2 Δx)
