@@ -179,7 +179,7 @@ impl Default for TimeSpec {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SolverSpec {
-    /// Relative residual tolerance ‖b − Ax‖/‖b‖ [-], in [1e-15, 0.1]. Default 1e-10 with the AMG
+    /// Relative residual tolerance ‖b − Ax‖/‖b‖ [-], in [1e-15, 0.1]. Default 1e-8 with the AMG
     /// preconditioner, 1e-7 with Jacobi (docs/theory.md §6.5: the same pressure accuracy).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rel_tol: Option<Real>,
@@ -191,7 +191,7 @@ pub struct SolverSpec {
     pub on_failure: FailurePolicy,
     /// `"jacobi"`, or `{ amg = { rebuild_interval = K } }` (an algebraic-multigrid V-cycle, the
     /// hierarchy rebuilt every K solves, K in [1, 1000]). Default `"jacobi"` (docs/theory.md §6.5:
-    /// AMG is 2–15× faster in dam breaks but leaves pressure spikes at floating-body corners).
+    /// AMG is 2–15× faster, floating bodies included, but allocates inside the step).
     pub preconditioner: Preconditioner,
 }
 
@@ -212,7 +212,7 @@ impl SolverSpec {
     pub fn rel_tol(&self) -> Real {
         self.rel_tol.unwrap_or(match self.preconditioner {
             Preconditioner::Jacobi => 1e-7,
-            Preconditioner::Amg { .. } => 1e-10,
+            Preconditioner::Amg { .. } => 1e-8,
         })
     }
 }
