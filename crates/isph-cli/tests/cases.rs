@@ -2,6 +2,7 @@
 //! experimental data, and the handling of bad input.
 
 use isph::math::Real;
+use isph::pressure::solve::Preconditioner;
 use isph::probes::Probe;
 use isph::simulation::Simulation;
 use isph_cli::case::{self, LoadedCase};
@@ -323,30 +324,40 @@ fn the_cli_rejects_a_bad_case_without_writing_anything() {
 
 #[test]
 fn results_do_not_depend_on_the_thread_count() {
-    let mut loaded = load("dam_break_2d.toml");
-    loaded.case.particles.spacing = 0.0028575;
-    let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
-            let (mut sim, _) = simulation(&loaded);
-            for _ in 0..60 {
-                sim.step().unwrap();
-            }
-            (
-                sim.particles.position.clone(),
-                sim.particles.pressure.clone(),
-            )
-        })
-    };
-    let (p1, q1) = run(1);
-    let (p2, q2) = run(2);
-    assert!(
-        p1 == p2 && q1 == q2,
-        "positions or pressures differ between 1 and 2 threads"
-    );
+    // With either preconditioner: the AMG hierarchy and V-cycle run on one thread inside the
+    // crate, and everything around them uses the fixed-block reductions.
+    for preconditioner in [
+        Preconditioner::Jacobi,
+        Preconditioner::Amg {
+            rebuild_interval: 10,
+        },
+    ] {
+        let mut loaded = load("dam_break_2d.toml");
+        loaded.case.particles.spacing = 0.0028575;
+        loaded.case.solver.preconditioner = preconditioner;
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let (mut sim, _) = simulation(&loaded);
+                for _ in 0..60 {
+                    sim.step().unwrap();
+                }
+                (
+                    sim.particles.position.clone(),
+                    sim.particles.pressure.clone(),
+                )
+            })
+        };
+        let (p1, q1) = run(1);
+        let (p2, q2) = run(2);
+        assert!(
+            p1 == p2 && q1 == q2,
+            "{preconditioner:?}: positions or pressures differ between 1 and 2 threads"
+        );
+    }
 }
 
 #[test]
