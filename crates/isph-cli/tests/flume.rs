@@ -42,6 +42,15 @@ vtk = false
     )
 }
 
+/// The still tank with a box 0.3 m × 0.2 m piercing the surface at x = 0.46–0.76 m (draft
+/// 0.14 m), with `motion` (a TOML line of the structure, or empty: fixed).
+fn box_in_still_tank(motion: &str) -> LoadedCase {
+    let structure = format!(
+        "[[structure]]\nname = \"box\"\nrectangle = {{ min = [0.46, 0.26], max = [0.76, 0.46] }}\n{motion}\n"
+    );
+    parse(&still_tank(&structure), Path::new("box.toml"))
+}
+
 fn run_to(loaded: &LoadedCase, end: Real) -> isph::simulation::Simulation<2> {
     let (mut sim, _) = loaded.case.simulation().unwrap();
     while sim.time < end {
@@ -53,16 +62,7 @@ fn run_to(loaded: &LoadedCase, end: Real) -> isph::simulation::Simulation<2> {
 #[test]
 fn fixed_box_in_still_water_carries_its_buoyancy() {
     // A surface-piercing box 0.3 m wide at a draft of 0.14 m.
-    let loaded = parse(
-        &still_tank(
-            r#"
-[[structure]]
-name = "box"
-rectangle = { min = [0.46, 0.26], max = [0.76, 0.46] }
-"#,
-        ),
-        Path::new("box.toml"),
-    );
+    let loaded = box_in_still_tank("");
     let sim = run_to(&loaded, 0.3);
     let load = sim.bodies.list[1].load;
     let archimedes = RHO * G * 0.3 * 0.14;
@@ -471,23 +471,12 @@ fn no_wall_row_of_a_box_extrapolates_from_its_neighbours() {
     // its off-diagonal weights sum to −1, and their magnitudes to at most 1/0.5 = 2 (the bound
     // MIN_NEUMANN_DOMINANCE). With the old bound of 0.1 the lower-left corner row summed to 4.2
     // here (7.7 on the light box of docs/theory.md §6.3), the largest other wall row to 1.1.
-    let loaded = parse(
-        &still_tank(
-            r#"
-[[structure]]
-name = "box"
-rectangle = { min = [0.46, 0.26], max = [0.76, 0.46] }
-motion = { floating = { density = 500.0, free = ["heave"], release = { angle = 0.0, offset = [0.0, -0.007], time = 0.2 } } }
-"#,
-        ),
-        Path::new("box.toml"),
+    let loaded = box_in_still_tank(
+        r#"motion = { floating = { density = 500.0, free = ["heave"], release = { angle = 0.0, offset = [0.0, -0.007], time = 0.2 } } }"#,
     );
-    let (mut sim, _) = loaded.case.simulation().unwrap();
     // Lowered by 0.35 Δx over 0.1 s and held: the corners sit off the fluid lattice, as a
     // floating box's do (on the lattice the corner rows happen to be dominant).
-    while sim.time < 0.15 {
-        sim.step().unwrap_or_else(|e| panic!("{e}"));
-    }
+    let sim = run_to(&loaded, 0.15);
     let matrix = sim.ppe_matrix();
     let mut worst: (Real, usize) = (0.0, 0);
     for w in sim.particles.walls() {
