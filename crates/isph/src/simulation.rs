@@ -196,9 +196,6 @@ struct Scratch<const D: usize> {
     occupies: Vec<bool>,
     eddy: Vec<Real>,
     snapshot: (Vec<Vector<D>>, Vec<Vector<D>>),
-    /// `P^{n−1}` for the warm start, valid while the particle indices stay the same.
-    previous_pressure: Vec<Real>,
-    previous_valid: bool,
 }
 
 /// Ratio of the neighbour-search skin to `h`: it covers the motion from `r^n` to `r*` and
@@ -271,10 +268,7 @@ impl<const D: usize> Simulation<D> {
         self.timed(Stage::PairsDensitySurface, Self::evaluate_pairs); // S3
         self.timed(Stage::Source, |s| s.evaluate_source(dt)); // S4
         self.timed(Stage::Assemble, Self::assemble); // S5
-        let mut ppe = self.timed(Stage::Solve, |s| {
-            s.extrapolate_warm_start();
-            s.solve_pressure()
-        })?; // S6 (and S7's dummies)
+        let mut ppe = self.timed(Stage::Solve, Self::solve_pressure)?; // S6 (and S7's dummies)
         let coupling = self.timed(Stage::Coupling, |s| s.couple_bodies(dt, &mut ppe))?; // S6b
         let n_gradient_fallbacks = self.timed(Stage::Correct, |s| s.correct_and_advance(dt)); // S7, S8
         let shift = self.timed(Stage::Shift, |s| s.shift(dt)); // S9
@@ -470,7 +464,6 @@ impl<const D: usize> Simulation<D> {
         self.particles
             .reorder_fluid(&self.scratch.order, &mut self.scratch.reorder);
         self.scratch.solver.invalidate_preconditioner();
-        self.scratch.previous_valid = false;
     }
 
     /// S2: `u* = u^n + Δt (g + ν∇²u^n)`, `r* = r^n + Δt u*` for fluid particles (eq. 7.1).
@@ -616,29 +609,7 @@ impl<const D: usize> Simulation<D> {
         self.scratch.assembly = assembly;
     }
 
-    /// S6's initial guess, the linear extrapolation `P⁰ = 2 P^n − P^{n−1}` per particle
-    /// (docs/theory.md §6.4); `P^n` alone on the first step and after a re-ordering or a removal
-    /// (the indices changed). The solve converges to the same tolerance from any guess; this one
-    /// saved 9 % of the Jacobi and 2.5 % of the AMG iterations on the peer dam break.
-    fn extrapolate_warm_start(&mut self) {
-        let s = &mut self.scratch;
-        let p = &mut self.particles.pressure;
-        if s.previous_valid && s.previous_pressure.len() == p.len() {
-            p.par_iter_mut()
-                .zip(s.previous_pressure.par_iter_mut())
-                .for_each(|(p, q)| {
-                    let now = *p;
-                    *p = 2.0 * now - *q;
-                    *q = now;
-                });
-        } else {
-            s.previous_pressure.clear();
-            s.previous_pressure.extend_from_slice(p);
-        }
-        s.previous_valid = true;
-    }
-
-    /// S6: BiCGSTAB solve from the pressure held (the warm start); applies the failure policy.
+    /// S6: BiCGSTAB solve warm-started from `P^n`; applies the failure policy.
     fn solve_pressure(&mut self) -> Result<(SolveInfo, bool), StepError> {
         let s = &mut self.scratch;
         let result = s.solver.solve(
@@ -766,7 +737,6 @@ impl<const D: usize> Simulation<D> {
         match bad {
             None => {
                 if p.fluid().into_par_iter().any(|i| outside(&p.position[i])) {
-                    self.scratch.previous_valid = false;
                     Ok(self.particles.remove_fluid(outside))
                 } else {
                     Ok(0)
