@@ -5,6 +5,7 @@
 use crate::case::{self, LoadedCase};
 use anyhow::{Context, Result};
 use isph::math::Real;
+use isph::pressure::amg::Coarsening;
 use isph::pressure::solve::Preconditioner;
 use isph::timing::Stage;
 use rayon::prelude::*;
@@ -190,23 +191,43 @@ fn gcd(a: u64, b: u64) -> u64 {
     }
 }
 
-/// Parses the `--preconditioner` argument: `jacobi`, or `amg:K` with K in [1, 1000] (the AMG
-/// hierarchy rebuilt every K solves).
+/// Parses the `--preconditioner` argument: `jacobi`, or `amg:K` (our smoothed aggregation) or
+/// `amg-rs:K` (the Ruge–Stüben AMG of `algebra_linear`) with K in [1, 1000] (the AMG hierarchy
+/// rebuilt every K solves).
 pub fn parse_preconditioner(text: &str) -> Result<Preconditioner> {
     let bad = || {
         anyhow::anyhow!(
-            "--preconditioner: expected `jacobi` or `amg:K` (K in [1, 1000] solves), got `{text}`"
+            "--preconditioner: expected `jacobi`, `amg:K` or `amg-rs:K` (K in [1, 1000] solves), \
+             got `{text}`"
         )
     };
-    match text.split_once(':') {
-        None if text == "jacobi" => Ok(Preconditioner::Jacobi),
-        Some(("amg", k)) => match k.parse::<usize>() {
-            Ok(k) if (1..=1000).contains(&k) => Ok(Preconditioner::Amg {
-                rebuild_interval: k,
-            }),
-            _ => Err(bad()),
-        },
+    let coarsening = match text.split_once(':') {
+        None if text == "jacobi" => return Ok(Preconditioner::Jacobi),
+        Some(("amg", _)) => Coarsening::SmoothedAggregation,
+        Some(("amg-rs", _)) => Coarsening::RugeStuben,
+        _ => return Err(bad()),
+    };
+    match text.split_once(':').map(|(_, k)| k.parse::<usize>()) {
+        Some(Ok(k)) if (1..=1000).contains(&k) => Ok(Preconditioner::Amg {
+            rebuild_interval: k,
+            coarsening,
+        }),
         _ => Err(bad()),
+    }
+}
+
+/// The `--preconditioner` spelling of `p` (the inverse of [`parse_preconditioner`]).
+fn preconditioner_label(p: Preconditioner) -> String {
+    match p {
+        Preconditioner::Jacobi => "jacobi".to_string(),
+        Preconditioner::Amg {
+            rebuild_interval,
+            coarsening: Coarsening::SmoothedAggregation,
+        } => format!("amg:{rebuild_interval}"),
+        Preconditioner::Amg {
+            rebuild_interval,
+            coarsening: Coarsening::RugeStuben,
+        } => format!("amg-rs:{rebuild_interval}"),
     }
 }
 
@@ -268,10 +289,7 @@ pub fn bench(loaded: &LoadedCase, options: &BenchOptions) -> Result<BenchReport>
         n_fluid,
         n_particles,
         threads: rayon::current_num_threads(),
-        preconditioner: match loaded.case.solver.preconditioner {
-            Preconditioner::Jacobi => "jacobi".to_string(),
-            Preconditioner::Amg { rebuild_interval } => format!("amg:{rebuild_interval}"),
-        },
+        preconditioner: preconditioner_label(loaded.case.solver.preconditioner),
         steps,
         simulated,
         wall,
@@ -362,12 +380,22 @@ mod tests {
         assert_eq!(
             parse_preconditioner("amg:10").unwrap(),
             Preconditioner::Amg {
-                rebuild_interval: 10
+                rebuild_interval: 10,
+                coarsening: Coarsening::SmoothedAggregation,
             }
         );
-        for bad in ["amg", "amg:0", "amg:1001", "amg:x", "ilu", "jacobi:2"] {
+        for text in ["jacobi", "amg:10", "amg-rs:3"] {
+            let p = parse_preconditioner(text).unwrap();
+            assert_eq!(preconditioner_label(p), text);
+        }
+        for bad in [
+            "amg", "amg:0", "amg:1001", "amg:x", "ilu", "jacobi:2", "amg-rs", "rs:3",
+        ] {
             let err = parse_preconditioner(bad).unwrap_err().to_string();
-            assert!(err.contains("expected `jacobi` or `amg:K`"), "{bad}: {err}");
+            assert!(
+                err.contains("expected `jacobi`, `amg:K` or `amg-rs:K`"),
+                "{bad}: {err}"
+            );
         }
     }
 

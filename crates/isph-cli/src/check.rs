@@ -149,7 +149,10 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
     if s.max_iters == 0 {
         return Err(fail("solver.max_iters", "must be at least 1".into()));
     }
-    if let isph::pressure::solve::Preconditioner::Amg { rebuild_interval } = s.preconditioner {
+    if let isph::pressure::solve::Preconditioner::Amg {
+        rebuild_interval, ..
+    } = s.preconditioner
+    {
         if !(1..=1000).contains(&rebuild_interval) {
             return Err(fail(
                 "solver.preconditioner.amg.rebuild_interval",

@@ -2,6 +2,7 @@
 //! experimental data, and the handling of bad input.
 
 use isph::math::Real;
+use isph::pressure::amg::Coarsening;
 use isph::pressure::solve::Preconditioner;
 use isph::probes::Probe;
 use isph::simulation::Simulation;
@@ -324,12 +325,18 @@ fn the_cli_rejects_a_bad_case_without_writing_anything() {
 
 #[test]
 fn results_do_not_depend_on_the_thread_count() {
-    // With either preconditioner: the AMG hierarchy and V-cycle run on one thread inside the
-    // crate, and everything around them uses the fixed-block reductions.
+    // With every preconditioner: our AMG's smoother works on fixed row blocks, the crate's
+    // Ruge–Stüben hierarchy and V-cycle run on one thread inside the crate, and everything
+    // around them uses the fixed-block reductions.
     for preconditioner in [
         Preconditioner::Jacobi,
         Preconditioner::Amg {
             rebuild_interval: 10,
+            coarsening: Coarsening::SmoothedAggregation,
+        },
+        Preconditioner::Amg {
+            rebuild_interval: 10,
+            coarsening: Coarsening::RugeStuben,
         },
     ] {
         let mut loaded = load("dam_break_2d.toml");

@@ -1,7 +1,8 @@
 //! After warm-up, `Simulation::step` allocates nothing (ARCHITECTURE.md, "Invariants"): a counting
 //! global allocator audits 20 steps of a small 2D dam break (3272 particles), rayon's runtime
-//! included. Inside `ThreadPool::install`, at 1 and at 2 threads, nothing allocates at all (with
-//! the AMG preconditioner, nothing but the hierarchy's setups). Driven from outside the pool, as
+//! included. Inside `ThreadPool::install`, at 1 and at 2 threads, nothing allocates at all, with
+//! our smoothed-aggregation AMG (hierarchy setups included) and with Jacobi; with the Ruge–Stüben
+//! AMG of `algebra_linear`, the crate's setups and V-cycles allocate. Driven from outside the pool, as
 //! `isph` drove it before it ran its commands inside `ThreadPool::install`, rayon's job injection
 //! allocates (one block per 63 parallel calls) and nothing else does.
 
@@ -14,6 +15,7 @@
 mod common;
 
 use isph::math::Real;
+use isph::pressure::amg::Coarsening;
 use isph::pressure::solve::Preconditioner;
 use isph::setup::build;
 use isph::simulation::Simulation;
@@ -168,21 +170,29 @@ fn steps(sim: &mut Simulation<2>, n: usize) -> Result<(), isph::simulation::Step
     Ok(())
 }
 
+/// Our smoothed-aggregation AMG, the default preconditioner, rebuilt every 10 solves (and at
+/// each re-ordering): the audited steps include hierarchy setups.
+const AMG: Preconditioner = Preconditioner::Amg {
+    rebuild_interval: 10,
+    coarsening: Coarsening::SmoothedAggregation,
+};
+
 /// Runs the dam break as `driver` says and returns the allocations counted during the audited
-/// steps, with the backtraces of the first few.
-fn audit(driver: Driver) -> (usize, Vec<Backtrace>) {
+/// steps, with the backtraces of the first few, and the hierarchy setups among those steps.
+fn audit(driver: Driver, preconditioner: Preconditioner) -> (usize, Vec<Backtrace>, usize) {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     AUDITED.with(|a| a.set(true));
-    let (sim, result, count, traces) = match driver {
+    let (sim, result, count, traces, setups_before) = match driver {
         Driver::Installed(threads) => {
             let pool = audited_pool(threads);
             // Built inside the pool: this test binary leaves rayon's global pool to `Global`.
-            let mut sim = pool.install(|| dam_break(30, Preconditioner::Jacobi));
+            let mut sim = pool.install(|| dam_break(30, preconditioner));
             pool.install(|| steps(&mut sim, WARM_UP_STEPS))
                 .unwrap_or_else(|e| panic!("warm-up step: {e}"));
+            let before = sim.preconditioner_setups();
             let (result, count, traces) =
                 counted(|| pool.install(|| steps(&mut sim, AUDITED_STEPS)));
-            (sim, result, count, traces)
+            (sim, result, count, traces, before)
         }
         Driver::Global => {
             static GLOBAL_POOL: Once = Once::new();
@@ -193,21 +203,23 @@ fn audit(driver: Driver) -> (usize, Vec<Backtrace>) {
                     .build_global()
                     .expect("the global pool is built here first");
             });
-            let mut sim = dam_break(30, Preconditioner::Jacobi);
+            let mut sim = dam_break(30, preconditioner);
             steps(&mut sim, WARM_UP_STEPS).unwrap_or_else(|e| panic!("warm-up step: {e}"));
+            let before = sim.preconditioner_setups();
             let (result, count, traces) = counted(|| steps(&mut sim, AUDITED_STEPS));
-            (sim, result, count, traces)
+            (sim, result, count, traces, before)
         }
     };
     AUDITED.with(|a| a.set(false));
     result.unwrap_or_else(|e| panic!("audited step: {e}"));
+    let setups = sim.preconditioner_setups() - setups_before;
     println!(
-        "{driver:?}: {} particles, {count} allocation(s) in {AUDITED_STEPS} steps after \
-         {WARM_UP_STEPS} warm-up steps (t = {:.4} s)",
+        "{driver:?}, {preconditioner:?}: {} particles, {count} allocation(s) in {AUDITED_STEPS} \
+         steps after {WARM_UP_STEPS} warm-up steps (t = {:.4} s), {setups} hierarchy setup(s)",
         sim.particles.len(),
         sim.time
     );
-    (count, traces)
+    (count, traces, setups)
 }
 
 /// The frames of `trace` outside the standard library (whose locations are under `/rustc/`) and
@@ -296,25 +308,33 @@ fn sources(traces: &[&Backtrace]) -> String {
     out
 }
 
-fn assert_no_allocation(driver: Driver) {
-    let (count, traces) = audit(driver);
+fn assert_no_allocation(driver: Driver, preconditioner: Preconditioner) {
+    let (count, traces, setups) = audit(driver, preconditioner);
     assert!(
         count == 0,
-        "{count} allocation(s) in {AUDITED_STEPS} steps ({driver:?}); by source (of the first \
-         {}):{}",
+        "{count} allocation(s) in {AUDITED_STEPS} steps ({driver:?}, {preconditioner:?}); by \
+         source (of the first {}):{}",
         traces.len(),
         sources(&traces.iter().collect::<Vec<_>>())
     );
+    if preconditioner != Preconditioner::Jacobi {
+        assert!(setups >= 2, "only {setups} hierarchy setup(s) were audited");
+    }
 }
 
 #[test]
 fn a_step_does_not_allocate_on_one_thread() {
-    assert_no_allocation(Driver::Installed(1));
+    assert_no_allocation(Driver::Installed(1), AMG);
 }
 
 #[test]
 fn a_step_does_not_allocate_on_two_threads() {
-    assert_no_allocation(Driver::Installed(2));
+    assert_no_allocation(Driver::Installed(2), AMG);
+}
+
+#[test]
+fn with_jacobi_a_step_does_not_allocate() {
+    assert_no_allocation(Driver::Installed(2), Preconditioner::Jacobi);
 }
 
 /// Driven from outside the pool, a step's only allocations are rayon's:
@@ -326,7 +346,7 @@ fn a_step_does_not_allocate_on_two_threads() {
 /// inside `ThreadPool::install` (or `rayon::scope`) avoids them: see the tests above.
 #[test]
 fn a_step_driven_from_outside_the_pool_allocates_only_in_rayons_injector() {
-    let (count, traces) = audit(Driver::Global);
+    let (count, traces, _) = audit(Driver::Global, Preconditioner::Jacobi);
     assert_eq!(
         traces.len(),
         count.min(MAX_TRACES),
@@ -351,19 +371,20 @@ fn a_step_driven_from_outside_the_pool_allocates_only_in_rayons_injector() {
     );
 }
 
-/// With the AMG preconditioner (hierarchy rebuilt every 10 solves, and after each fluid
-/// re-ordering) a step allocates when it builds a hierarchy (`algebra_linear`'s setup copies the
+/// With the Ruge–Stüben AMG of `algebra_linear` (hierarchy rebuilt every 10 solves, and after
+/// each fluid re-ordering) a step allocates when it builds a hierarchy (the crate's setup copies the
 /// matrix into levels of its own, docs/theory.md §6.5), and otherwise only in the crate's
 /// finiteness check at the end of each V-cycle (`Amg::apply` → `check_finite_with`, which
 /// collects one flag per chunk into a `Vec`: one small allocation per application, two per
 /// BiCGSTAB iteration). Nothing else allocates.
 #[test]
-fn with_amg_only_the_hierarchy_setups_allocate() {
+fn with_ruge_stuben_amg_only_the_hierarchy_setups_allocate() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     AUDITED.with(|a| a.set(true));
     let pool = audited_pool(2);
     let amg = Preconditioner::Amg {
         rebuild_interval: 10,
+        coarsening: Coarsening::RugeStuben,
     };
     let mut sim = pool.install(|| dam_break(30, amg));
     pool.install(|| steps(&mut sim, WARM_UP_STEPS))

@@ -100,7 +100,7 @@ impl Csr {
 
     /// `Σ_k a_ik x_k` over the stored entries of row `i`, in storage order.
     #[inline]
-    fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
+    pub(crate) fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
         let (cols, vals) = self.row(i);
         cols.iter()
             .zip(vals)
@@ -150,6 +150,23 @@ impl Csr {
             .zip(b.par_iter())
             .enumerate()
             .for_each(|(i, (ri, &bi))| *ri = bi - self.row_dot(i, x));
+    }
+
+    /// `y ← y + A x`, in one parallel pass (row ownership and summation order as in
+    /// [`Csr::mul_vec`], hence equally deterministic). Allocates nothing.
+    ///
+    /// # Panics
+    /// If `y.len() != n_rows()`, or a column index is out of range of `x`.
+    pub fn mul_add_vec(&self, x: &[f64], y: &mut [f64]) {
+        assert_eq!(
+            y.len(),
+            self.n_rows(),
+            "Csr::mul_add_vec: y has the wrong length"
+        );
+        y.par_iter_mut()
+            .with_min_len(MIN_ROWS_PER_TASK)
+            .enumerate()
+            .for_each(|(i, yi)| *yi += self.row_dot(i, x));
     }
 }
 

@@ -59,7 +59,7 @@
 
 use rayon::prelude::*;
 
-use super::amg::AmgPreconditioner;
+use super::amg::{AmgPreconditioner, Coarsening};
 use super::csr::Csr;
 use crate::math::dot;
 
@@ -97,6 +97,9 @@ pub enum Preconditioner {
     Amg {
         /// Solves served by one hierarchy [-].
         rebuild_interval: usize,
+        /// Which hierarchy (default: our smoothed aggregation).
+        #[serde(default)]
+        coarsening: Coarsening,
     },
 }
 
@@ -318,9 +321,12 @@ impl BiCgStab {
                 self.jacobi(a);
                 false
             }
-            Preconditioner::Amg { rebuild_interval } => {
+            Preconditioner::Amg {
+                rebuild_interval,
+                coarsening,
+            } => {
                 self.amg
-                    .prepare(a, rebuild_interval)
+                    .prepare(a, rebuild_interval, coarsening)
                     .map_err(|message| SolveError::Preconditioner { message })?;
                 true
             }
@@ -410,7 +416,7 @@ impl BiCgStab {
                     }
                 });
             if amg {
-                self.amg.apply(&self.p, &mut self.phat);
+                self.amg.apply(a, &self.p, &mut self.phat);
             }
             first = false;
             rho_prev = rho;
@@ -442,7 +448,7 @@ impl BiCgStab {
                     }
                 });
             if amg {
-                self.amg.apply(&self.s, &mut self.shat);
+                self.amg.apply(a, &self.s, &mut self.shat);
             }
             it += 1;
             let s_norm = norm(&self.s);
@@ -659,6 +665,49 @@ mod tests {
 
     fn random_vec(n: usize, rng: &mut Lcg) -> Vec<f64> {
         (0..n).map(|_| 2.0 * rng.uniform() - 1.0).collect()
+    }
+
+    /// BiCGSTAB iterations to 10⁻⁸ on [`poisson_2d`] (`m × m`) with a random right-hand side.
+    fn iterations(m: usize, preconditioner: Preconditioner) -> usize {
+        let a = poisson_2d(m);
+        let n = a.n_rows();
+        let b = random_vec(n, &mut Lcg(3));
+        let mut x = vec![0.0; n];
+        let params = SolverParams {
+            rel_tol: 1e-8,
+            preconditioner,
+            ..TIGHT
+        };
+        let info = BiCgStab::new().solve(&a, &b, &mut x, &params).unwrap();
+        let d_res = {
+            let mut r = vec![0.0; n];
+            a.residual(&b, &x, &mut r);
+            norm2(&r) / norm2(&b)
+        };
+        assert!(d_res <= 1e-8, "m = {m}: true residual {d_res}");
+        info.iterations
+    }
+
+    #[test]
+    fn smoothed_aggregation_keeps_iterations_flat_as_the_grid_is_refined() {
+        // Multigrid's promise (Vaněk et al. 1996, Table 5.1: flat counts for 2D Poisson): 16x
+        // the unknowns may add a few iterations, Jacobi's count grows with the grid (≈ 2x per
+        // doubling of m, the square root of the condition number).
+        let amg = Preconditioner::Amg {
+            rebuild_interval: 1,
+            coarsening: Coarsening::SmoothedAggregation,
+        };
+        let (coarse, fine) = (iterations(40, amg), iterations(160, amg));
+        let (jacobi_coarse, jacobi_fine) = (
+            iterations(40, Preconditioner::Jacobi),
+            iterations(160, Preconditioner::Jacobi),
+        );
+        assert!(fine <= 12 && fine <= coarse + 4, "AMG: {coarse} → {fine}");
+        assert!(
+            jacobi_fine >= 3 * jacobi_coarse,
+            "Jacobi: {jacobi_coarse} → {jacobi_fine}"
+        );
+        assert!(5 * fine < jacobi_fine, "AMG {fine} vs Jacobi {jacobi_fine}");
     }
 
     #[test]

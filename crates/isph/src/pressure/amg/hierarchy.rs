@@ -1,0 +1,290 @@
+//! Our smoothed-aggregation AMG (Vaněk, Mandel & Brezina 1996): the level hierarchy and its
+//! V-cycle.
+//!
+//! **Setup.** Level `0` is the PPE matrix. While a level has more than [`COARSE_SIZE`] rows (and
+//! fewer than [`MAX_LEVELS`] levels exist), its rows are aggregated and smoothed
+//! ([`super::aggregation`]), and the next level is the Galerkin operator `A_{k+1} = R_k A_k P_k`,
+//! `R_k = P_kᵀ` ([`super::galerkin`]). Coarsening stops early when it stalls (more than 90 % of
+//! the rows left). The coarsest level is factored densely ([`super::dense`]) when it has at most
+//! [`MAX_DENSE`] rows, and otherwise smoothed [`COARSE_SWEEPS`] times.
+//!
+//! **V-cycle** `z = M⁻¹ r` from `z = 0`: on each level one forward hybrid Gauss–Seidel sweep
+//! ([`super::smoother`]), the residual restricted by `R_k`; the coarsest level solved; on the way
+//! up the correction `P_k x_{k+1}` added and one backward sweep. Every kernel is a parallel gather
+//! over fixed row blocks, so the result is bit-identical at any thread count, and every vector
+//! belongs to the hierarchy, so a cycle allocates nothing.
+//!
+//! **The finest level is the caller's current matrix.** The hierarchy keeps `P_0`, `R_0` and the
+//! coarse operators of the matrix it was built from, but smooths and takes residuals with the
+//! matrix of the solve at hand ([`SmoothedAggregation::refresh`] takes its diagonal), so a kept
+//! hierarchy is stale only in its coarse correction.
+
+use super::aggregation::Aggregation;
+use super::dense::DenseLu;
+use super::galerkin::{multiply, transpose};
+use super::smoother::{sweep, Sweep};
+use crate::math::dot;
+use crate::pressure::csr::Csr;
+use rayon::prelude::*;
+
+/// A level with at most this many rows is the coarsest.
+pub const COARSE_SIZE: usize = 300;
+/// Most levels, the finest included.
+pub const MAX_LEVELS: usize = 12;
+/// A coarsest level up to this size is factored densely (coarsening that stalls above it is
+/// smoothed instead).
+pub const MAX_DENSE: usize = 1500;
+/// Symmetric sweep pairs on a coarsest level too large to factor.
+pub const COARSE_SWEEPS: usize = 10;
+
+/// One level: its operator (empty on level 0, which is the caller's matrix), the transfers to
+/// the next coarser level, and the cycle's vectors.
+#[derive(Debug, Default)]
+struct Level {
+    a: Csr,
+    inv_diag: Vec<f64>,
+    /// `P_k` (rows of this level × rows of the next), `R_k = P_kᵀ`.
+    p: Csr,
+    r: Csr,
+    /// Correction, right-hand side, residual and the smoother's copy.
+    x: Vec<f64>,
+    b: Vec<f64>,
+    res: Vec<f64>,
+    old: Vec<f64>,
+}
+
+impl Level {
+    /// Sizes the vectors for the operator `a` and fills `inv_diag` from it.
+    fn fit(&mut self, a: &Csr) {
+        let n = a.n_rows();
+        for v in [
+            &mut self.x,
+            &mut self.b,
+            &mut self.res,
+            &mut self.old,
+            &mut self.inv_diag,
+        ] {
+            v.clear();
+            v.resize(n, 0.0);
+        }
+        fill_inv_diag(a, &mut self.inv_diag);
+    }
+
+    /// [`Level::fit`] for the level's own operator.
+    fn fit_own(&mut self) {
+        let a = std::mem::take(&mut self.a);
+        self.fit(&a);
+        self.a = a;
+    }
+}
+
+/// `inv_diag[i] = 1 / a_ii`, `0` where `a_ii = 0`.
+fn fill_inv_diag(a: &Csr, inv_diag: &mut [f64]) {
+    inv_diag
+        .par_iter_mut()
+        .with_min_len(512)
+        .enumerate()
+        .for_each(|(i, d)| {
+            let a_ii = a.diagonal(i);
+            *d = if a_ii != 0.0 { 1.0 / a_ii } else { 0.0 };
+        });
+}
+
+/// Power iterations of [`spectral_radius`].
+const POWER_ITERATIONS: usize = 15;
+
+/// An estimate of the spectral radius `ρ(D⁻¹A)`, `inv_diag[i] = 1 / a_ii`: the growth
+/// `‖y_m‖ / ‖y_{m−1}‖` of [`POWER_ITERATIONS`] power iterations `y_m = D⁻¹A y_{m−1}` from a fixed
+/// start with entries in `[0.5, 1.5)` (so the result does not depend on the threads), the
+/// growth of the last iteration, and at most Gershgorin's bound
+/// `max_i Σ_j |a_ij| / |a_ii|`. `x` and `y` are scratch of `a`'s row count.
+fn spectral_radius(a: &Csr, inv_diag: &[f64], x: &mut [f64], y: &mut [f64]) -> f64 {
+    let n = a.n_rows();
+    let (mut x, mut y) = (x, y);
+    let gershgorin = (0..n)
+        .into_par_iter()
+        .with_min_len(512)
+        .map(|i| a.row(i).1.iter().map(|v| v.abs()).sum::<f64>() * inv_diag[i].abs())
+        .reduce(|| 0.0, f64::max);
+    x.par_iter_mut()
+        .with_min_len(512)
+        .enumerate()
+        .for_each(|(i, v)| {
+            *v = 0.5 + (i.wrapping_mul(2_654_435_761) % 1000) as f64 / 1000.0;
+        });
+    let mut norm = dot(x, x).sqrt();
+    let mut rho: f64 = 0.0;
+    for _ in 0..POWER_ITERATIONS {
+        if norm == 0.0 {
+            break;
+        }
+        a.mul_vec(x, y);
+        y.par_iter_mut()
+            .with_min_len(512)
+            .zip(inv_diag.par_iter())
+            .for_each(|(v, d)| *v *= d);
+        let next = dot(y, y).sqrt();
+        rho = next / norm;
+        norm = next;
+        std::mem::swap(&mut x, &mut y);
+    }
+    rho.min(gershgorin)
+}
+
+/// The hierarchy and its setup buffers (module documentation).
+#[derive(Debug, Default)]
+pub struct SmoothedAggregation {
+    /// Levels, finest first; only the first `depth` are in use (the rest keep their buffers).
+    levels: Vec<Level>,
+    depth: usize,
+    coarse: DenseLu,
+    coarse_dense: bool,
+    aggregation: Aggregation,
+    ap: Csr,
+    marker: Vec<usize>,
+    diag: Vec<f64>,
+}
+
+impl SmoothedAggregation {
+    /// Builds the hierarchy of `a` (square).
+    pub fn setup(&mut self, a: &Csr) {
+        if self.levels.is_empty() {
+            self.levels.push(Level::default());
+        }
+        self.levels[0].fit(a);
+        let mut k = 0;
+        loop {
+            let n = if k == 0 {
+                a.n_rows()
+            } else {
+                self.levels[k].a.n_rows()
+            };
+            if n <= COARSE_SIZE || k + 1 >= MAX_LEVELS {
+                break;
+            }
+            if self.levels.len() < k + 2 {
+                self.levels.push(Level::default());
+            }
+            let (fine, coarse) = self.levels.split_at_mut(k + 1);
+            let Level {
+                a: level_a,
+                inv_diag,
+                p,
+                r,
+                x,
+                res,
+                ..
+            } = &mut fine[k];
+            let op = if k == 0 { a } else { &*level_a };
+            self.diag.clear();
+            self.diag.extend(
+                inv_diag
+                    .iter()
+                    .map(|&d| if d != 0.0 { 1.0 / d } else { 0.0 }),
+            );
+            self.aggregation.build(op, &self.diag);
+            let m = self.aggregation.count;
+            if m == 0 || 10 * m > 9 * n {
+                break;
+            }
+            let rho = spectral_radius(op, inv_diag, x, res);
+            self.aggregation
+                .prolongator(op, inv_diag, rho, p, &mut self.marker);
+            transpose(p, m, r, &mut self.marker);
+            multiply(op, p, m, &mut self.ap, &mut self.marker);
+            let next = &mut coarse[0];
+            multiply(r, &self.ap, m, &mut next.a, &mut self.marker);
+            next.fit_own();
+            k += 1;
+        }
+        self.depth = k + 1;
+        let op = if k == 0 { a } else { &self.levels[k].a };
+        self.coarse_dense = op.n_rows() <= MAX_DENSE;
+        if self.coarse_dense {
+            self.coarse.factor(op);
+        }
+    }
+
+    /// Takes the diagonal of `a`, the matrix of the coming solves (same size as the one of the
+    /// setup), for the finest level's smoother.
+    pub fn refresh(&mut self, a: &Csr) {
+        fill_inv_diag(a, &mut self.levels[0].inv_diag);
+    }
+
+    /// Levels in use and the rows and stored entries of each (the finest level's entries are
+    /// those of `a`), for reports and tests.
+    pub fn shape(&self, a: &Csr) -> Vec<(usize, usize)> {
+        (0..self.depth)
+            .map(|k| {
+                let op = if k == 0 { a } else { &self.levels[k].a };
+                (op.n_rows(), op.nnz())
+            })
+            .collect()
+    }
+
+    /// `z = M⁻¹ r`, one V-cycle (module documentation) on the current matrix `a`.
+    ///
+    /// # Panics
+    /// If [`SmoothedAggregation::setup`] has not run for a matrix of `a`'s size.
+    pub fn apply(&mut self, a: &Csr, r: &[f64], z: &mut [f64]) {
+        let last = self.depth - 1;
+        self.levels[0].b.copy_from_slice(r);
+        for k in 0..last {
+            let (fine, coarse) = self.levels.split_at_mut(k + 1);
+            let Level {
+                a: level_a,
+                inv_diag,
+                r: restrict,
+                x,
+                b,
+                res,
+                old,
+                ..
+            } = &mut fine[k];
+            let op = if k == 0 { a } else { &*level_a };
+            x.par_iter_mut().with_min_len(512).for_each(|v| *v = 0.0);
+            sweep(op, inv_diag, b, x, old, Sweep::Forward);
+            op.residual(b, x, res);
+            restrict.mul_vec(res, &mut coarse[0].b);
+        }
+        self.solve_coarsest(a);
+        for k in (0..last).rev() {
+            let (fine, coarse) = self.levels.split_at_mut(k + 1);
+            let Level {
+                a: level_a,
+                inv_diag,
+                p,
+                x,
+                b,
+                old,
+                ..
+            } = &mut fine[k];
+            let op = if k == 0 { a } else { &*level_a };
+            p.mul_add_vec(&coarse[0].x, x);
+            sweep(op, inv_diag, b, x, old, Sweep::Backward);
+        }
+        z.copy_from_slice(&self.levels[0].x);
+    }
+
+    fn solve_coarsest(&mut self, a: &Csr) {
+        let k = self.depth - 1;
+        let Level {
+            a: level_a,
+            inv_diag,
+            x,
+            b,
+            old,
+            ..
+        } = &mut self.levels[k];
+        if self.coarse_dense {
+            self.coarse.solve(b, x);
+            return;
+        }
+        let op = if k == 0 { a } else { &*level_a };
+        x.fill(0.0);
+        for _ in 0..COARSE_SWEEPS {
+            sweep(op, inv_diag, b, x, old, Sweep::Forward);
+            sweep(op, inv_diag, b, x, old, Sweep::Backward);
+        }
+    }
+}

@@ -1,0 +1,110 @@
+//! Algebraic-multigrid preconditioning of the PPE solve, with the hierarchy kept over several
+//! steps (docs/theory.md §6.5).
+//!
+//! Two hierarchies, selected by [`Coarsening`]: our smoothed aggregation
+//! ([`hierarchy::SmoothedAggregation`]: parallel, allocation-free, the default) and the classical
+//! Ruge–Stüben AMG of `algebra_linear` ([`ruge_stuben::RugeStuben`]: serial). One V-cycle
+//! `z = M⁻¹ r` is the preconditioner of BiCGSTAB (applied on the right, as the Jacobi one is).
+//!
+//! **Reuse.** The setup costs about as much as a solve, while the PPE changes little from one
+//! step to the next as long as every index stays the same particle. The hierarchy of an earlier
+//! matrix is therefore kept as the preconditioner of later ones for `rebuild_interval` solves,
+//! and rebuilt sooner when the system size changes or the caller says the numbering changed
+//! ([`AmgPreconditioner::invalidate`], after a fluid re-order or a removal). A stale hierarchy
+//! only costs iterations, never accuracy: BiCGSTAB still stops on the true residual of the
+//! current matrix.
+
+pub mod aggregation;
+pub mod dense;
+pub mod galerkin;
+pub mod hierarchy;
+pub mod ruge_stuben;
+pub mod smoother;
+
+use super::csr::Csr;
+use hierarchy::SmoothedAggregation;
+use ruge_stuben::RugeStuben;
+
+/// Which AMG hierarchy preconditions the solve (the `coarsening` key of
+/// `[solver] preconditioner.amg`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Coarsening {
+    /// Our smoothed aggregation (Vaněk, Mandel & Brezina 1996) with a parallel hybrid
+    /// Gauss–Seidel smoother ([`hierarchy`]).
+    #[default]
+    SmoothedAggregation,
+    /// Classical Ruge–Stüben AMG from `algebra_linear` with serial Gauss–Seidel ([`ruge_stuben`]).
+    RugeStuben,
+}
+
+/// The AMG preconditioner state: the hierarchy in use and its age.
+#[derive(Debug, Default)]
+pub struct AmgPreconditioner {
+    aggregation: SmoothedAggregation,
+    ruge_stuben: RugeStuben,
+    /// The hierarchy that is built, if any.
+    built: Option<Coarsening>,
+    /// Rows of the matrix the hierarchy was built from.
+    size: usize,
+    /// Solves since the last setup.
+    age: usize,
+    /// Setups so far (for reports).
+    setups: usize,
+}
+
+impl AmgPreconditioner {
+    /// Drops the hierarchy: the next [`AmgPreconditioner::prepare`] builds a new one (call it when
+    /// the particle numbering changes).
+    pub fn invalidate(&mut self) {
+        self.built = None;
+    }
+
+    /// Hierarchy setups so far.
+    pub fn setups(&self) -> usize {
+        self.setups
+    }
+
+    /// Makes the `coarsening` hierarchy ready for a solve with `a`: rebuilt from `a` if there is
+    /// none (or one of the other kind), if its size differs from `a`'s, or if it has served
+    /// `rebuild_interval` solves (`≥ 1`).
+    ///
+    /// # Errors
+    /// The setup's message when it fails (only the Ruge–Stüben crate reports failures).
+    pub fn prepare(
+        &mut self,
+        a: &Csr,
+        rebuild_interval: usize,
+        coarsening: Coarsening,
+    ) -> Result<(), String> {
+        let n = a.n_rows();
+        let stale =
+            self.built != Some(coarsening) || self.size != n || self.age >= rebuild_interval.max(1);
+        if stale {
+            self.built = None;
+            match coarsening {
+                Coarsening::SmoothedAggregation => self.aggregation.setup(a),
+                Coarsening::RugeStuben => self.ruge_stuben.setup(a)?,
+            }
+            self.built = Some(coarsening);
+            self.size = n;
+            self.age = 0;
+            self.setups += 1;
+        } else if coarsening == Coarsening::SmoothedAggregation {
+            self.aggregation.refresh(a);
+        }
+        self.age += 1;
+        Ok(())
+    }
+
+    /// `z = M⁻¹ r`: one V-cycle from `z = 0`, `a` the matrix being solved.
+    ///
+    /// # Panics
+    /// If [`AmgPreconditioner::prepare`] has not succeeded for a matrix of `a`'s size.
+    pub fn apply(&mut self, a: &Csr, r: &[f64], z: &mut [f64]) {
+        match self.built.expect("AMG prepared before use") {
+            Coarsening::SmoothedAggregation => self.aggregation.apply(a, r, z),
+            Coarsening::RugeStuben => self.ruge_stuben.apply(r, z),
+        }
+    }
+}
