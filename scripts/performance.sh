@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # Regenerates docs/performance.md: the scaling table (`isph bench` at about 10 k, 100 k and 1 M
-# particles, by stage, Jacobi and AMG, 1 and 2 threads) and the side-by-side comparison with the
+# particles, by stage, Jacobi and both AMG hierarchies, 1 and 2 threads) and the side-by-side comparison with the
 # peers on the same 2D dam break (1 m x 2 m column in a 4 m tank, 0.5 s, 2 threads), isph run
 # before and after each peer so that the ratios come from one stretch of machine time.
 #
-#   bash scripts/performance.sh          # everything (about 30 min on 2 cores; PySPH at dx = 0.01 m
+#   bash scripts/performance.sh          # everything (about 35 min on 2 cores; PySPH at dx = 0.01 m
 #                                        # alone takes about 6 min)
 #   QUICK=1 bash scripts/performance.sh  # scaling at 10 k and 100 k only, peers at dx = 0.02 m
 #   PEERS_ONLY=1 bash scripts/performance.sh  # the peer comparison only; keeps the scaling rows in $OUT
@@ -51,7 +51,7 @@ SIZES="10000:20 100000:10"
 [ "$PEERS_ONLY" = 1 ] && SIZES=""
 for size in $SIZES; do
   n=${size%%:*} k=${size##*:}
-  for pre in amg:10 jacobi; do
+  for pre in amg:10 amg-rs:10 jacobi; do
     # A Jacobi solve at 1 M particles takes thousands of iterations: not run.
     [ "$n" = 1000000 ] && [ "$pre" = jacobi ] && continue
     for t in 1 2; do
@@ -63,7 +63,7 @@ done
 # 2. Peers, interleaved with isph (a = before, b = after), 2 threads, 0.5 s of the dam break.
 DXS="0.02"
 [ "$QUICK" = 1 ] || DXS="0.02 0.01"
-# isph with AMG before and after the peers; with Jacobi (the default) once, at dx = 0.02 m only
+# isph with AMG (the default) before and after the peers; with Jacobi once, at dx = 0.02 m only
 # (at 0.01 m a Jacobi run takes about 10 minutes).
 for dx in $DXS; do
   n=$(python3 -c "print(round(2.0 / $dx**2))")
@@ -75,6 +75,8 @@ for dx in $DXS; do
   # The same case at C_CFL = 0.2 (twice the default; docs/theory.md §8 and §10 measure it).
   sed 's/^\[time\]/[time]\ncfl = 0.2/' "$ROOT/cases/dam_break_peer_2d.toml" > "$OUT/peer_cfl02.toml"
   bench "peer_dx${dx}_cfl02" 2 "$OUT/peer_cfl02.toml" --particles "$n" --preconditioner amg:10
+  # The Ruge–Stüben AMG of algebra_linear (the default before issue 5's own hierarchy).
+  bench "peer_dx${dx}_rs" 2 --particles "$n" --preconditioner amg-rs:10
   [ "$dx" = 0.02 ] && bench "peer_dx${dx}_jacobi" 2 --particles "$n" --preconditioner jacobi
 done
 

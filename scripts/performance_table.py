@@ -77,11 +77,12 @@ def scaling_section(rows):
             r["fluid_particle_steps_per_s"], speedup))
     out.append("")
     # Growth of the AMG iteration count with N (1 thread): the exponent p in it ∝ N^p.
-    amg = sorted((r["n_fluid"], r["ppe_iterations_mean"]) for r in rows
-                 if r["preconditioner"].startswith("amg") and r["threads"] == 1)
-    jac = sorted((r["n_fluid"], r["ppe_iterations_mean"]) for r in rows
-                 if r["preconditioner"] == "jacobi" and r["threads"] == 1)
-    for name, series in (("AMG", amg), ("Jacobi", jac)):
+    def series(prefix):
+        return sorted((r["n_fluid"], r["ppe_iterations_mean"]) for r in rows
+                      if r["preconditioner"].startswith(prefix) and r["threads"] == 1)
+    for name, series in (("AMG, smoothed aggregation (amg)", series("amg:")),
+                         ("AMG, Ruge–Stüben (amg-rs)", series("amg-rs:")),
+                         ("Jacobi", series("jacobi"))):
         if len(series) >= 2:
             (n0, i0), (n1, i1) = series[0], series[-1]
             p = math.log(i1 / i0) / math.log(n1 / n0) if i0 > 0 and i1 > 0 else float("nan")

@@ -6,6 +6,7 @@ use isph::boundary::Collision;
 use isph::free_surface::FreeSurface;
 use isph::math::{Real, Vector};
 use isph::operators::{Divergence, Gradient};
+use isph::pressure::amg::Coarsening;
 use isph::pressure::assemble::WallCondition;
 use isph::pressure::solve::{Preconditioner, SolverParams};
 use isph::pressure::source::Source;
@@ -179,8 +180,9 @@ impl Default for TimeSpec {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SolverSpec {
-    /// Relative residual tolerance ‖b − Ax‖/‖b‖ [-], in [1e-15, 0.1]. Default 1e-8 with the AMG
-    /// preconditioner, 1e-7 with Jacobi (docs/theory.md §6.5: the same pressure accuracy).
+    /// Relative residual tolerance ‖b − Ax‖/‖b‖ [-], in [1e-15, 0.1]. Default 1e-10 with the AMG
+    /// preconditioner, 1e-7 with Jacobi (docs/theory.md §6.5: impact pressure peaks need 1e-9
+    /// or tighter; Jacobi at 1e-10 costs thousands of iterations).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rel_tol: Option<Real>,
     /// Absolute residual floor (row-scaled system) [Pa]. Default 1e-9.
@@ -189,9 +191,11 @@ pub struct SolverSpec {
     pub max_iters: usize,
     /// `"warn"` (report and go on) or `"stop"` (stop with a diagnosis) when the cap is reached.
     pub on_failure: FailurePolicy,
-    /// `"jacobi"`, or `{ amg = { rebuild_interval = K } }` (an algebraic-multigrid V-cycle, the
-    /// hierarchy rebuilt every K solves, K in [1, 1000]). Default `"jacobi"` (docs/theory.md §6.5:
-    /// AMG is 2–15× faster, floating bodies included, but allocates inside the step).
+    /// `{ amg = { rebuild_interval = K, coarsening = C } }`: an algebraic-multigrid V-cycle, the
+    /// hierarchy rebuilt every K solves, K in [1, 1000]; C is `"smoothed_aggregation"` (ours,
+    /// parallel, allocation-free; the default) or `"ruge_stuben"` (`algebra_linear`'s, serial,
+    /// allocates in every V-cycle). Or `"jacobi"` (no setup; iterations grow with the
+    /// resolution). Default `{ amg = { rebuild_interval = 10 } }` (docs/theory.md §6.5).
     pub preconditioner: Preconditioner,
 }
 
@@ -202,7 +206,10 @@ impl Default for SolverSpec {
             abs_tol: 1e-9,
             max_iters: 2000,
             on_failure: FailurePolicy::Warn,
-            preconditioner: Preconditioner::Jacobi,
+            preconditioner: Preconditioner::Amg {
+                rebuild_interval: 10,
+                coarsening: Coarsening::SmoothedAggregation,
+            },
         }
     }
 }
@@ -212,7 +219,7 @@ impl SolverSpec {
     pub fn rel_tol(&self) -> Real {
         self.rel_tol.unwrap_or(match self.preconditioner {
             Preconditioner::Jacobi => 1e-7,
-            Preconditioner::Amg { .. } => 1e-8,
+            Preconditioner::Amg { .. } => 1e-10,
         })
     }
 }

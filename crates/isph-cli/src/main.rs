@@ -46,8 +46,8 @@ enum Command {
         /// time).
         #[arg(long)]
         steps: Option<usize>,
-        /// Override the case's PPE preconditioner: `jacobi`, or `amg:K` (AMG rebuilt every K
-        /// solves).
+        /// Override the case's PPE preconditioner: `jacobi`, `amg:K` (our smoothed-aggregation
+        /// AMG rebuilt every K solves) or `amg-rs:K` (algebra_linear's Ruge–Stüben AMG).
         #[arg(long)]
         preconditioner: Option<String>,
     },

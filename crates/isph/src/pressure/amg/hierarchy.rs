@@ -33,7 +33,7 @@ pub const COARSE_SIZE: usize = 300;
 pub const MAX_LEVELS: usize = 12;
 /// A coarsest level up to this size is factored densely (coarsening that stalls above it is
 /// smoothed instead).
-pub const MAX_DENSE: usize = 1500;
+pub const MAX_DENSE: usize = 600;
 /// Symmetric sweep pairs on a coarsest level too large to factor.
 pub const COARSE_SWEEPS: usize = 10;
 
@@ -286,5 +286,80 @@ impl SmoothedAggregation {
             sweep(op, inv_diag, b, x, old, Sweep::Forward);
             sweep(op, inv_diag, b, x, old, Sweep::Backward);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 5-point Laplacian on an `m × m` grid with the outer ring as Dirichlet identity rows (as
+    /// the PPE's free-surface rows are).
+    fn poisson(m: usize) -> Csr {
+        let mut a = Csr::new();
+        a.clear();
+        for iy in 0..m {
+            for ix in 0..m {
+                let i = iy * m + ix;
+                if ix == 0 || iy == 0 || ix + 1 == m || iy + 1 == m {
+                    a.col.push(i as u32);
+                    a.val.push(1.0);
+                } else {
+                    for (j, v) in [(i - 1, -1.0), (i + 1, -1.0), (i - m, -1.0), (i + m, -1.0)] {
+                        a.col.push(j as u32);
+                        a.val.push(v);
+                    }
+                    a.col.push(i as u32);
+                    a.val.push(4.0);
+                }
+                a.finish_row();
+            }
+        }
+        a
+    }
+
+    #[test]
+    fn a_small_system_is_solved_exactly_on_one_level() {
+        let a = poisson(12); // 144 rows ≤ COARSE_SIZE
+        let mut amg = SmoothedAggregation::default();
+        amg.setup(&a);
+        assert_eq!(amg.shape(&a).len(), 1);
+        let r: Vec<f64> = (0..144).map(|i| (i as f64 * 0.37).sin()).collect();
+        let mut z = vec![0.0; 144];
+        amg.apply(&a, &r, &mut z);
+        let mut res = vec![0.0; 144];
+        a.residual(&r, &z, &mut res);
+        assert!(res.iter().all(|v| v.abs() < 1e-12), "{res:?}");
+    }
+
+    #[test]
+    fn levels_shrink_to_the_coarse_size_and_one_cycle_reduces_the_error() {
+        let m = 80;
+        let a = poisson(m);
+        let mut amg = SmoothedAggregation::default();
+        amg.setup(&a);
+        let shape = amg.shape(&a);
+        assert!(shape.len() >= 2, "{shape:?}");
+        for pair in shape.windows(2) {
+            assert!(2 * pair[1].0 < pair[0].0, "coarsening too slow: {shape:?}");
+        }
+        assert!(shape.last().unwrap().0 <= COARSE_SIZE, "{shape:?}");
+        // Stationary iteration x ← x + M⁻¹(b − A x): a V-cycle that works shrinks the residual
+        // by a large factor each time (0.27 here; Gauss–Seidel alone reduces smooth errors by
+        // only cos²(π/m) ≈ 0.998 per sweep).
+        let n = m * m;
+        let b: Vec<f64> = (0..n)
+            .map(|i| ((i * 7919) % 1000) as f64 / 1000.0 - 0.5)
+            .collect();
+        let (mut x, mut r, mut z) = (vec![0.0; n], b.clone(), vec![0.0; n]);
+        let norm = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>().sqrt();
+        let first = norm(&r);
+        for _ in 0..5 {
+            amg.apply(&a, &r, &mut z);
+            x.iter_mut().zip(&z).for_each(|(x, z)| *x += z);
+            a.residual(&b, &x, &mut r);
+        }
+        let factor = (norm(&r) / first).powf(1.0 / 5.0);
+        assert!(factor < 0.5, "mean residual reduction per cycle {factor}");
     }
 }
