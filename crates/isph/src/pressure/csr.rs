@@ -171,7 +171,7 @@ impl Csr {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     use crate::math::testing::Lcg;
@@ -190,8 +190,9 @@ mod tests {
         a
     }
 
-    fn to_dense(a: &Csr, n: usize) -> Vec<Vec<f64>> {
-        let mut d = vec![vec![0.0; n]; n];
+    /// `a` as dense rows of `n_cols` columns (repeated entries added up).
+    pub(crate) fn to_dense(a: &Csr, n_cols: usize) -> Vec<Vec<f64>> {
+        let mut d = vec![vec![0.0; n_cols]; a.n_rows()];
         for (i, row) in d.iter_mut().enumerate() {
             let (c, v) = a.row(i);
             for (&j, &x) in c.iter().zip(v) {

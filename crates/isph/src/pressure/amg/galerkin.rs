@@ -66,6 +66,7 @@ pub fn multiply(a: &Csr, b: &Csr, n_cols: usize, c: &mut Csr, marker: &mut Vec<u
 mod tests {
     use super::*;
     use crate::math::testing::Lcg;
+    use crate::pressure::csr::tests::to_dense as dense;
 
     fn random(rows: usize, cols: usize, per_row: usize, rng: &mut Lcg) -> Csr {
         let mut a = Csr::new();
@@ -78,17 +79,6 @@ mod tests {
             a.finish_row();
         }
         a
-    }
-
-    fn dense(a: &Csr, cols: usize) -> Vec<Vec<f64>> {
-        let mut d = vec![vec![0.0; cols]; a.n_rows()];
-        for (i, row) in d.iter_mut().enumerate() {
-            let (c, v) = a.row(i);
-            for (&j, &x) in c.iter().zip(v) {
-                row[j as usize] += x;
-            }
-        }
-        d
     }
 
     #[test]
