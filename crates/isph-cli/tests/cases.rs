@@ -262,6 +262,17 @@ fn bad_case_files_are_rejected_with_file_line_and_field() {
         sensor.contains("field `probes.pressure.0.sensor_size`") && sensor.contains("wall sensor"),
         "{sensor}"
     );
+    let coarsening = bad(|t| {
+        t.replace(
+            "[particles]",
+            "[solver]\npreconditioner = { amg = { rebuild_interval = 10, coarsening = \"rs\" } }\n\n[particles]",
+        )
+    });
+    assert!(
+        coarsening.starts_with("bad.toml:")
+            && coarsening.contains("`smoothed_aggregation` or `ruge_stuben`"),
+        "{coarsening}"
+    );
     for (key, value, range) in [
         ("velocity_floor", "1.5", "[0, 1]"),
         ("surface_mode", "0.0", "[0.0001, 1]"),
