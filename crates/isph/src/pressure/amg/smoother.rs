@@ -17,7 +17,10 @@ use rayon::prelude::*;
 /// Blocks per level of the hybrid sweep. More blocks let more threads work and cost iterations:
 /// on the peer dam break at Δx = 0.01 m (24 832 unknowns, 2 threads) 1, 2, 4, 8 and 16 blocks
 /// took 4.7, 5.3, 6.2, 7.4 and 8.2 BiCGSTAB iterations per step, at 100 k unknowns 1, 4 and 16
-/// blocks 6.2, 6.9 and 10.9 (docs/theory.md §6.5). Four is the best wall time on two cores.
+/// blocks 6.2, 6.9 and 10.9 (docs/theory.md §6.5). Over the whole 0.5 s at 2 threads, 2 / 4 / 8
+/// blocks took 9.3 / 11.8 / 16.4 iterations per step and 23.1 / 27.9 / 29.6 s at Δx = 0.02 m,
+/// and 2 / 4 blocks 17.7 / 18.6 iterations and 217 / 218–238 s at 0.01 m: four keeps work for
+/// four threads at a small cost in iterations.
 pub const BLOCKS: usize = 4;
 
 /// Fewest rows in a block (smaller levels have fewer blocks).
