@@ -57,8 +57,9 @@ pub struct Aggregation {
 }
 
 impl Aggregation {
-    /// Aggregates the rows of `a` (square; `diag[i] = a_ii`).
-    pub fn build(&mut self, a: &Csr, diag: &[f64]) {
+    /// Aggregates the rows of `a` (square; `inv_diag[i] = 1 / a_ii`, `0` for a zero diagonal,
+    /// whose row and column then count as weak).
+    pub fn build(&mut self, a: &Csr, inv_diag: &[f64]) {
         let n = a.n_rows();
         self.of_row.clear();
         self.of_row.resize(n, FREE);
@@ -67,7 +68,7 @@ impl Aggregation {
             let strong = cols
                 .iter()
                 .zip(vals)
-                .any(|(&j, &v)| is_strong(i, j as usize, v, diag));
+                .any(|(&j, &v)| is_strong(i, j as usize, v, inv_diag));
             if !strong {
                 *agg = ISOLATED;
             }
@@ -79,7 +80,7 @@ impl Aggregation {
         for i in 0..n {
             let (cols, vals) = a.row(i);
             for (&j, &v) in cols.iter().zip(vals) {
-                if self.of_row[j as usize] != ISOLATED && is_strong(i, j as usize, v, diag) {
+                if self.of_row[j as usize] != ISOLATED && is_strong(i, j as usize, v, inv_diag) {
                     self.strong_col.push(j);
                     self.strong_abs.push(v.abs());
                 }
@@ -196,9 +197,10 @@ fn truncate_row(p: &mut Csr, start: usize) {
     }
 }
 
-/// Whether off-diagonal `a_ij = v` of row `i` is strong (`θ` test of the module documentation).
-fn is_strong(i: usize, j: usize, v: f64, diag: &[f64]) -> bool {
-    j != i && v.abs() >= STRONG_THRESHOLD * (diag[i] * diag[j]).abs().sqrt()
+/// Whether off-diagonal `a_ij = v` of row `i` is strong (`θ` test of the module documentation,
+/// written with the inverse diagonal: `|a_ij| √|a_ii⁻¹ a_jj⁻¹| ≥ θ`).
+fn is_strong(i: usize, j: usize, v: f64, inv_diag: &[f64]) -> bool {
+    j != i && v.abs() * (inv_diag[i] * inv_diag[j]).abs().sqrt() >= STRONG_THRESHOLD
 }
 
 #[cfg(test)]
@@ -224,16 +226,16 @@ mod tests {
         a
     }
 
-    fn diag(a: &Csr) -> Vec<f64> {
-        (0..a.n_rows()).map(|i| a.diagonal(i)).collect()
+    fn inv_diag(a: &Csr) -> Vec<f64> {
+        (0..a.n_rows()).map(|i| 1.0 / a.diagonal(i)).collect()
     }
 
     #[test]
     fn dirichlet_rows_are_isolated_and_every_other_row_is_aggregated() {
         let a = laplacian_1d(11);
-        let d = diag(&a);
+        let inv = inv_diag(&a);
         let mut agg = Aggregation::default();
-        agg.build(&a, &d);
+        agg.build(&a, &inv);
         assert_eq!(agg.of_row[0], ISOLATED);
         assert_eq!(agg.of_row[10], ISOLATED);
         for i in 1..10 {
@@ -256,10 +258,9 @@ mod tests {
     fn smoothed_prolongator_interpolates_constants_away_from_the_boundary() {
         // Interior rows of (I − ω D⁻¹A) P̂ 1 = 1 − ω D⁻¹ A 1 = 1 where A 1 = 0.
         let a = laplacian_1d(21);
-        let d = diag(&a);
-        let inv: Vec<f64> = d.iter().map(|v| 1.0 / v).collect();
+        let inv = inv_diag(&a);
         let mut agg = Aggregation::default();
-        agg.build(&a, &d);
+        agg.build(&a, &inv);
         let (mut p, mut marker) = (Csr::new(), Vec::new());
         agg.prolongator(&a, &inv, 2.0, &mut p, &mut marker);
         assert_eq!(p.n_rows(), 21);

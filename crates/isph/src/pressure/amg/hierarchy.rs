@@ -142,7 +142,6 @@ pub struct SmoothedAggregation {
     aggregation: Aggregation,
     ap: Csr,
     marker: Vec<usize>,
-    diag: Vec<f64>,
 }
 
 impl SmoothedAggregation {
@@ -176,13 +175,7 @@ impl SmoothedAggregation {
                 ..
             } = &mut fine[k];
             let op = if k == 0 { a } else { &*level_a };
-            self.diag.clear();
-            self.diag.extend(
-                inv_diag
-                    .iter()
-                    .map(|&d| if d != 0.0 { 1.0 / d } else { 0.0 }),
-            );
-            self.aggregation.build(op, &self.diag);
+            self.aggregation.build(op, inv_diag);
             let m = self.aggregation.count;
             if m == 0 || 10 * m > 9 * n {
                 break;
