@@ -50,8 +50,8 @@ pub fn first_moment<const D: usize>(
     let mut num = Vector::<D>::zeros();
     let mut den = kernel.value(0.0);
     for g in geo {
-        num -= g.r_ij * g.w;
-        den += g.w;
+        num -= g.r_ij() * g.w();
+        den += g.w();
     }
     num / (kernel.smoothing_length() * den)
 }

@@ -40,7 +40,7 @@ pub fn density_summation<const D: usize>(
     let w0 = kernel.value(0.0);
     out.par_iter_mut().enumerate().for_each(|(k, rho)| {
         let (_, geo) = list.row(rows.start + k);
-        *rho = mass * (w0 + geo.iter().map(|g| g.w).sum::<Real>());
+        *rho = mass * (w0 + geo.iter().map(|g| g.w()).sum::<Real>());
     });
 }
 
@@ -125,7 +125,7 @@ pub fn viscous<const D: usize, N: Fn(usize) -> Real + Sync>(
         for (&j, g) in js.iter().zip(geo) {
             let j = j as usize;
             let u_ij = velocity[i] - velocity[j];
-            let s = (nu(i) + nu(j)) * u_ij.dot(&g.r_ij)
+            let s = (nu(i) + nu(j)) * u_ij.dot(&g.r_ij())
                 / ((density.at(i) + density.at(j)) * (g.r2() + eta2));
             a += g.grad() * s;
         }
@@ -146,7 +146,7 @@ pub fn laplacian_coefficient<const D: usize>(
 ) -> Real {
     let r2 = g.r2();
     let s = rho_i + rho_j;
-    -8.0 * mass * g.f * r2 / (s * s * (r2 + eta2))
+    -8.0 * mass * g.f() * r2 / (s * s * (r2 + eta2))
 }
 
 /// Settings of the Ma (2008) first-order-consistent gradient (theory.md eq. 3.5).
@@ -189,8 +189,8 @@ pub fn moment_inverse<const D: usize, I: Fn(usize) -> bool>(
     let mut m = Matrix::<D>::zeros();
     for (&j, g) in js.iter().zip(geo) {
         let r2 = g.r2();
-        if g.w > 0.0 && r2 > 0.0 && include(j as usize) {
-            m += g.r_ij * g.r_ij.transpose() * (g.w / (r2 + c.eta2));
+        if g.w() > 0.0 && r2 > 0.0 && include(j as usize) {
+            m += g.r_ij() * g.r_ij().transpose() * (g.w() / (r2 + c.eta2));
         }
     }
     let trace = m.trace();
@@ -253,7 +253,7 @@ pub fn scalar_gradient<const D: usize, I: Fn(usize) -> bool>(
 pub fn ma_weight<const D: usize>(g: &PairGeometry<D>, eta2: Real) -> Vector<D> {
     let r2 = g.r2();
     if r2 > 0.0 {
-        g.r_ij * (-g.w / (r2 + eta2))
+        g.r_ij() * (-g.w() / (r2 + eta2))
     } else {
         Vector::<D>::zeros()
     }
@@ -385,9 +385,12 @@ mod tests {
             &mut out,
         );
         assert_eq!(fallbacks, 0);
-        // Exact for linear fields by construction (M⁻¹ Σ B e^T = I); only rounding remains.
+        // Exact for linear fields by construction (M⁻¹ Σ B e^T = I); only rounding remains. The
+        // field differences come from f64 positions, `r_ij` from the list's f32 copy (relative
+        // error ≤ 2⁻²⁴ ≈ 6e-8 a component), so the identity holds to that rounding times the
+        // condition of `M` (measured: 4.8e-9; 1.6e-16 when the list stored f64).
         let err = (out[0] - slope).norm() / slope.norm();
-        assert!(err < 1e-10, "relative error {err:e}");
+        assert!(err < 1e-6, "relative error {err:e}");
     }
 
     #[test]

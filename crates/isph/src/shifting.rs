@@ -303,14 +303,14 @@ impl Shifting {
                 let mut moment = Matrix::<D>::zeros();
                 let mut n_near = 0;
                 for (&j, g) in js.iter().zip(geo) {
-                    if g.w <= 0.0 || !occupies[j as usize] {
+                    if g.w() <= 0.0 || !occupies[j as usize] {
                         continue;
                     }
                     n_near += 1;
-                    let tensile = 1.0 + r * (g.w / w_dx).powi(n);
-                    grad_c += g.r_ij
-                        * (volume * tensile * repulsive_factor(g.f, g.r2(), inner, slope_inner));
-                    moment -= g.grad() * g.r_ij.transpose() * volume;
+                    let tensile = 1.0 + r * (g.w() / w_dx).powi(n);
+                    grad_c += g.r_ij()
+                        * (volume * tensile * repulsive_factor(g.f(), g.r2(), inner, slope_inner));
+                    moment -= g.grad() * g.r_ij().transpose() * volume;
                 }
                 *grad_u = Matrix::<D>::zeros();
                 if correct_velocity {
@@ -335,7 +335,7 @@ impl Shifting {
                         }
                         free_surface[i]
                             || js.iter().zip(geo).any(|(&j, g)| {
-                                g.w > 0.0
+                                g.w() > 0.0
                                     && fluid.contains(&(j as usize))
                                     && free_surface[j as usize]
                             })

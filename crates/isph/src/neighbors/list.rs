@@ -3,30 +3,67 @@
 use super::CellGrid;
 use crate::kernel::Kernel;
 use crate::math::{par_rows_mut, prefix_sum, Real, Vector};
+use nalgebra::SVector;
 use rayon::prelude::*;
 use std::ops::Range;
 
 /// Geometry of one pair `(i, j)`, cached once per configuration (theory.md §1):
 /// `r_ij = r_i − r_j`, `W_ij`, and the factor `F_ij = (dW/dr)/r` so that `∇_i W_ij = F_ij r_ij`.
+///
+/// Computed in f64 from the f64 positions, then stored in f32 (16 bytes a pair in 2D instead of
+/// 32; the list holds about 30 pairs a particle, so this is its largest array, issue 5). The
+/// accessors return f64. Rounding keeps `r_ji = −r_ij` exactly (the f64 difference is exactly
+/// antisymmetric and rounding to nearest is odd), so pair sums stay antisymmetric; the relative
+/// error of each stored value is at most 2⁻²⁴ ≈ 6·10⁻⁸ (docs/theory.md §1).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PairGeometry<const D: usize> {
     /// `r_ij = r_i − r_j` [m].
-    pub r_ij: Vector<D>,
+    r_ij: SVector<f32, D>,
     /// Kernel value `W_ij` [m⁻ᴰ] (zero beyond the support `2h`, i.e. inside the skin).
-    pub w: Real,
-    /// `F_ij = W'(r_ij)/r_ij` [m⁻ᴰ⁻²]; `∇_i W_ij = F_ij r_ij`.
-    pub f: Real,
+    w: f32,
+    /// `F_ij = W'(r_ij)/r_ij` [m⁻ᴰ⁻²].
+    f: f32,
 }
 
 impl<const D: usize> PairGeometry<D> {
+    /// The pair at separation `r_ij` [m] for `kernel`, rounded to storage precision.
+    pub fn new(kernel: &Kernel<D>, r_ij: Vector<D>) -> Self {
+        let r = r_ij.norm();
+        let f = if r > 0.0 {
+            kernel.derivative(r) / r
+        } else {
+            0.0
+        };
+        Self {
+            r_ij: r_ij.cast::<f32>(),
+            w: kernel.value(r) as f32,
+            f: f as f32,
+        }
+    }
+
+    /// `r_ij = r_i − r_j` [m].
+    pub fn r_ij(&self) -> Vector<D> {
+        self.r_ij.cast::<Real>()
+    }
+
+    /// Kernel value `W_ij` [m⁻ᴰ].
+    pub fn w(&self) -> Real {
+        Real::from(self.w)
+    }
+
+    /// `F_ij = W'(r_ij)/r_ij` [m⁻ᴰ⁻²]; `∇_i W_ij = F_ij r_ij`.
+    pub fn f(&self) -> Real {
+        Real::from(self.f)
+    }
+
     /// Kernel gradient `∇_i W_ij` [m⁻ᴰ⁻¹].
     pub fn grad(&self) -> Vector<D> {
-        self.r_ij * self.f
+        self.r_ij() * self.f()
     }
 
     /// Squared distance `r_ij²` [m²].
     pub fn r2(&self) -> Real {
-        self.r_ij.norm_squared()
+        self.r_ij().norm_squared()
     }
 }
 
@@ -65,14 +102,8 @@ impl<const D: usize> NeighborList<D> {
         prefix_sum(&self.counts, &mut self.offsets);
         let nnz = *self.offsets.last().unwrap_or(&0);
         self.j.resize(nnz, 0);
-        self.geometry.resize(
-            nnz,
-            PairGeometry {
-                r_ij: Vector::<D>::zeros(),
-                w: 0.0,
-                f: 0.0,
-            },
-        );
+        self.geometry
+            .resize(nnz, PairGeometry::new(kernel, Vector::<D>::zeros()));
         par_rows_mut(
             &self.offsets,
             &mut self.j,
@@ -84,7 +115,7 @@ impl<const D: usize> NeighborList<D> {
                     let r_ij = positions[i] - positions[j];
                     if j != i && r_ij.norm_squared() < r2max {
                         js[k] = j as u32;
-                        geo[k] = pair(kernel, r_ij);
+                        geo[k] = PairGeometry::new(kernel, r_ij);
                         k += 1;
                     }
                 });
@@ -101,7 +132,7 @@ impl<const D: usize> NeighborList<D> {
             &mut self.counts,
             &|i, js, geo, _| {
                 for (g, &j) in geo.iter_mut().zip(js.iter()) {
-                    *g = pair(kernel, positions[i] - positions[j as usize]);
+                    *g = PairGeometry::new(kernel, positions[i] - positions[j as usize]);
                 }
             },
         );
@@ -157,19 +188,6 @@ impl<const D: usize> NeighborList<D> {
     }
 }
 
-fn pair<const D: usize>(kernel: &Kernel<D>, r_ij: Vector<D>) -> PairGeometry<D> {
-    let r = r_ij.norm();
-    PairGeometry {
-        r_ij,
-        w: kernel.value(r),
-        f: if r > 0.0 {
-            kernel.derivative(r) / r
-        } else {
-            0.0
-        },
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -205,8 +223,12 @@ mod tests {
             assert_eq!(&got, exp, "row {i}");
             for (g, &j) in geo.iter().zip(js) {
                 let r_ij = positions[i] - positions[j as usize];
-                assert_eq!(g.r_ij, r_ij);
-                assert_eq!(g.w, kernel.value(r_ij.norm()));
+                assert_eq!(g.r_ij(), r_ij.cast::<f32>().cast::<Real>());
+                assert_eq!(g.w(), Real::from(kernel.value(r_ij.norm()) as f32));
+                let rev = list.row(j as usize);
+                let back = rev.1[rev.0.iter().position(|&k| k as usize == i).unwrap()];
+                assert_eq!(back.r_ij(), -g.r_ij(), "stored r_ji = -r_ij exactly");
+                assert_eq!((back.w(), back.f()), (g.w(), g.f()));
             }
         }
     }
@@ -258,7 +280,10 @@ mod tests {
         for i in 0..moved.len() {
             let (js, geo) = list.row(i);
             for (g, &j) in geo.iter().zip(js) {
-                assert_eq!(g.r_ij, moved[i] - moved[j as usize]);
+                assert_eq!(
+                    g.r_ij(),
+                    (moved[i] - moved[j as usize]).cast::<f32>().cast::<Real>()
+                );
             }
         }
     }

@@ -243,11 +243,11 @@ impl Assembly {
                         )
                     });
                     for (k, (&j, g)) in kept.enumerate() {
-                        let w = g.w;
+                        let w = g.w();
                         cols[k + 1] = j;
                         vals[k + 1] = -w;
                         diag += w;
-                        r += w * rho0 * a_dyn.dot(&g.r_ij);
+                        r += w * rho0 * a_dyn.dot(&g.r_ij());
                     }
                     vals[0] = diag;
                     *rhs = r;
@@ -271,7 +271,7 @@ fn has_fluid_neighbour<const D: usize>(
     let (js, geo) = list.row(i);
     js.iter().zip(geo).any(|(&j, g)| {
         let j = j as usize;
-        g.w > 0.0 && fluid.contains(&j) && in_front(particles, i, j, side)
+        g.w() > 0.0 && fluid.contains(&j) && in_front(particles, i, j, side)
     })
 }
 
@@ -290,10 +290,10 @@ fn stores<const D: usize>(
     g: &PairGeometry<D>,
 ) -> bool {
     match kind {
-        RowKind::Laplacian => g.f != 0.0,
-        RowKind::Neumann => g.w > 0.0 && neumann_neighbour(particles, wet, i, j, side),
+        RowKind::Laplacian => g.f() != 0.0,
+        RowKind::Neumann => g.w() > 0.0 && neumann_neighbour(particles, wet, i, j, side),
         RowKind::Extrapolation => {
-            g.w > 0.0 && particles.fluid().contains(&j) && in_front(particles, i, j, side)
+            g.w() > 0.0 && particles.fluid().contains(&j) && in_front(particles, i, j, side)
         }
         RowKind::Dirichlet | RowKind::Dummy => false,
     }
@@ -350,7 +350,7 @@ fn row_kind<const D: usize>(
                     let n_w = particles.normal[i];
                     let (mut sum, mut abs) = (0.0, 0.0);
                     for (&j, g) in js.iter().zip(geo) {
-                        if include(j as usize) && g.w > 0.0 {
+                        if include(j as usize) && g.w() > 0.0 {
                             let c = n_w.dot(&(minv * ma_weight(g, params.correction.eta2)));
                             sum += c;
                             abs += c.abs();
