@@ -55,6 +55,11 @@ pub struct BenchReport {
     pub ppe_size: (usize, usize),
     /// Timed steps whose PPE did not converge.
     pub unconverged: usize,
+    /// Stored neighbour pairs per particle (radius `2h + skin`) after the last step.
+    pub pairs_per_particle: f64,
+    /// Neighbour searches repeated within the timed steps because a particle had moved half
+    /// the skin since the step's search.
+    pub guard_searches: usize,
     /// Peak resident memory of the process above its resident size before the case was built,
     /// per particle [bytes] (`None` where `/proc/self/status` is not available).
     pub bytes_per_particle: Option<f64>,
@@ -95,6 +100,10 @@ impl BenchReport {
             self.ppe_size.0,
             self.ppe_size.1
         );
+        s += &format!(
+            "neighbours  {:.1} pairs/particle, {} searches repeated (a particle moved half the skin)\n",
+            self.pairs_per_particle, self.guard_searches
+        );
         s += &match self.bytes_per_particle {
             Some(b) => {
                 format!("memory      {b:.0} bytes/particle (peak resident, all particles)\n")
@@ -126,7 +135,7 @@ impl BenchReport {
             .bytes_per_particle
             .map_or("null".to_string(), |b| format!("{b:.1}"));
         format!(
-            "{{\"case\":\"{}\",\"spacing\":{},\"n_fluid\":{},\"n_particles\":{},\"threads\":{},\"preconditioner\":\"{}\",\"steps\":{},\"simulated_s\":{:.6},\"wall_s\":{:.6},\"setup_s\":{:.6},\"fluid_particle_steps_per_s\":{:.1},\"ppe_iterations_mean\":{:.2},\"ppe_iterations_max\":{},\"ppe_rows\":{},\"ppe_nonzeros\":{},\"unconverged\":{},\"bytes_per_particle\":{},\"triad_gb_s\":{:.3},\"stage_s\":{{{}}}}}",
+            "{{\"case\":\"{}\",\"spacing\":{},\"n_fluid\":{},\"n_particles\":{},\"threads\":{},\"preconditioner\":\"{}\",\"steps\":{},\"simulated_s\":{:.6},\"wall_s\":{:.6},\"setup_s\":{:.6},\"fluid_particle_steps_per_s\":{:.1},\"ppe_iterations_mean\":{:.2},\"ppe_iterations_max\":{},\"ppe_rows\":{},\"ppe_nonzeros\":{},\"unconverged\":{},\"pairs_per_particle\":{:.2},\"guard_searches\":{},\"bytes_per_particle\":{},\"triad_gb_s\":{:.3},\"stage_s\":{{{}}}}}",
             self.case,
             self.spacing,
             self.n_fluid,
@@ -143,6 +152,8 @@ impl BenchReport {
             self.ppe_size.0,
             self.ppe_size.1,
             self.unconverged,
+            self.pairs_per_particle,
+            self.guard_searches,
             memory,
             self.triad,
             stages
@@ -252,6 +263,7 @@ pub fn bench(loaded: &LoadedCase, options: &BenchOptions) -> Result<BenchReport>
         }
     }
     sim.reset_stage_times();
+    let guard_before = sim.neighbors.guard_searches();
     let t0 = sim.time;
     let (mut steps, mut iterations, mut max_iterations, mut unconverged) = (0, 0, 0, 0);
     let start = Instant::now();
@@ -282,6 +294,8 @@ pub fn bench(loaded: &LoadedCase, options: &BenchOptions) -> Result<BenchReport>
     let simulated = sim.time - t0;
     let matrix = sim.ppe_matrix();
     let ppe_size = (matrix.n_rows(), matrix.nnz());
+    let pairs_per_particle = sim.neighbors.n_pairs() as f64 / sim.particles.len().max(1) as f64;
+    let guard_searches = sim.neighbors.guard_searches() - guard_before;
     drop(sim);
     Ok(BenchReport {
         case: loaded.name.clone(),
@@ -298,6 +312,8 @@ pub fn bench(loaded: &LoadedCase, options: &BenchOptions) -> Result<BenchReport>
         ppe_iterations: (iterations as f64 / steps.max(1) as f64, max_iterations),
         ppe_size,
         unconverged,
+        pairs_per_particle,
+        guard_searches,
         bytes_per_particle,
         triad: triad_bandwidth(),
     })

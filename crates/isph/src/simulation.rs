@@ -198,9 +198,14 @@ struct Scratch<const D: usize> {
     snapshot: (Vec<Vector<D>>, Vec<Vector<D>>),
 }
 
-/// Ratio of the neighbour-search skin to `h`: it covers the motion from `r^n` to `r*` and
-/// `r^{n+1}` within one step (each at most `C_CFL h` per step for `C_CFL ≤ 0.2`).
-const SKIN_RATIO: Real = 0.5;
+/// The neighbour-search skin in units of `C_CFL h`. The list is searched at `r^n` and evaluated
+/// at `r*` and `r^{n+1}`; a particle moves about `C_CFL h` in a step, so the half skin,
+/// `1.25 C_CFL h`, leaves a quarter for `u*` and `u^{n+1}` being faster than the `u^n` that set
+/// the step. A particle that moves further anyway makes the list search again
+/// ([`NeighborList::evaluate`]). Skin `0.25 h` at the default `C_CFL = 0.1` (it was `0.5 h` at any
+/// `C_CFL`): the peer dam break at Δx = 0.01 m stores 19 instead of 25 pairs a particle, and at
+/// 0.02 m no search was repeated in its 0.5 s (docs/theory.md §1).
+const SKIN_PER_CFL: Real = 2.5;
 
 /// A running simulation: parameters, particles and the reusable work space.
 pub struct Simulation<const D: usize> {
@@ -246,7 +251,8 @@ impl<const D: usize> Simulation<D> {
 
     /// Search radius `2h + skin` [m].
     fn search_radius(&self) -> Real {
-        self.kernel.support() + SKIN_RATIO * self.kernel.smoothing_length()
+        self.kernel.support()
+            + SKIN_PER_CFL * self.params.time_step.cfl * self.kernel.smoothing_length()
     }
 
     fn refresh_neighbors(&mut self) {

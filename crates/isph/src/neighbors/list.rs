@@ -71,7 +71,9 @@ impl<const D: usize> PairGeometry<D> {
 ///
 /// Rows are filled per particle (gather), in the fixed cell order of the grid, so the list is the
 /// same at any thread count. The pair geometry can be re-evaluated at other positions (`r*`,
-/// `r^{n+1}`) without a new search, as long as no particle moved more than half the skin.
+/// `r^{n+1}`) without a new search while no particle has moved half the skin since the search:
+/// then no pair that was farther apart than `2h + skin` can have come within `2h`. [`Self::evaluate`]
+/// checks that (Verlet's displacement criterion) and searches again where it fails.
 #[derive(Clone, Debug, Default)]
 pub struct NeighborList<const D: usize> {
     offsets: Vec<usize>,
@@ -80,12 +82,21 @@ pub struct NeighborList<const D: usize> {
     counts: Vec<usize>,
     grid: CellGrid<D>,
     radius: Real,
+    /// The kernel support `2h` of the last search [m]; `radius − support` is the skin.
+    support: Real,
+    /// The positions of the last search.
+    anchor: Vec<Vector<D>>,
+    /// Searches [`Self::evaluate`] had to repeat because a particle moved too far.
+    guard_searches: usize,
 }
 
 impl<const D: usize> NeighborList<D> {
     /// Searches all pairs within `radius` [m] at `positions` and evaluates their geometry there.
     pub fn build(&mut self, kernel: &Kernel<D>, positions: &[Vector<D>], radius: Real) {
         self.radius = radius;
+        self.support = kernel.support();
+        self.anchor.clear();
+        self.anchor.extend_from_slice(positions);
         self.grid.build(positions, radius);
         let r2max = radius * radius;
         let grid = &self.grid;
@@ -123,8 +134,23 @@ impl<const D: usize> NeighborList<D> {
         );
     }
 
-    /// Re-evaluates `r_ij`, `W_ij`, `F_ij` of every cached pair at `positions`.
-    pub fn evaluate(&mut self, kernel: &Kernel<D>, positions: &[Vector<D>]) {
+    /// Re-evaluates `r_ij`, `W_ij`, `F_ij` of every cached pair at `positions`, the same particles
+    /// as the last search. If a particle has moved by `skin / 2` or more since then, the list
+    /// could miss a pair within `2h`, so it is searched again at `positions` (same radius) and
+    /// `true` is returned. The rows then change; callers evaluate before they read them.
+    pub fn evaluate(&mut self, kernel: &Kernel<D>, positions: &[Vector<D>]) -> bool {
+        debug_assert_eq!(positions.len(), self.anchor.len());
+        let moved2 = positions
+            .par_iter()
+            .zip(self.anchor.par_iter())
+            .map(|(r, a)| (r - a).norm_squared())
+            .reduce(|| 0.0, Real::max);
+        let half_skin = 0.5 * (self.radius - self.support);
+        if moved2 >= half_skin * half_skin {
+            self.guard_searches += 1;
+            self.build(kernel, positions, self.radius);
+            return true;
+        }
         par_rows_mut(
             &self.offsets,
             &mut self.j,
@@ -136,6 +162,12 @@ impl<const D: usize> NeighborList<D> {
                 }
             },
         );
+        false
+    }
+
+    /// Searches that [`Self::evaluate`] repeated because a particle had moved half the skin.
+    pub fn guard_searches(&self) -> usize {
+        self.guard_searches
     }
 
     /// Search radius of the last build [m].
@@ -263,6 +295,32 @@ mod tests {
         );
         positions = order.iter().map(|&k| positions[k as usize]).collect();
         check(&positions, 0.08);
+    }
+
+    #[test]
+    fn a_move_of_half_the_skin_searches_again() {
+        let positions = random_positions::<2>(400, 1.0, 8);
+        let kernel = Kernel::<2>::new(0.05); // support 0.1, skin 0.02
+        let mut list = NeighborList::<2>::default();
+        list.build(&kernel, &positions, 0.12);
+        let mut moved = positions.clone();
+        moved[17].x += 0.0099;
+        assert!(
+            !list.evaluate(&kernel, &moved),
+            "under half the skin: no search"
+        );
+        moved[17].x += 0.0002;
+        assert!(
+            list.evaluate(&kernel, &moved),
+            "half the skin: searched again"
+        );
+        assert_eq!(list.guard_searches(), 1);
+        // Particle 17 moved 0.0101 and another could move as far towards it: only a new
+        // search is sure to hold every pair within 2h.
+        let expected = brute_force(&moved, 0.12);
+        let mut got = list.row(17).0.to_vec();
+        got.sort_unstable();
+        assert_eq!(got, expected[17]);
     }
 
     #[test]
