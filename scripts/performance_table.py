@@ -56,8 +56,8 @@ def ms_per_step(row, seconds):
 def scaling_section(rows):
     out = ["## Scaling (isph bench, peer dam break resized, steps timed after 3 warm-up steps)", ""]
     out.append("| fluid N | all particles | PPE | threads | steps | ms/step | "
-               + " | ".join(MAIN_STAGES) + " | other | PPE it/step | PPE rows / entries | bytes/particle | fluid particle-steps/s | 2-thread speed-up |")
-    out.append("|" + "---|" * (13 + len(MAIN_STAGES) - 1))
+               + " | ".join(MAIN_STAGES) + " | other | PPE it/step | PPE rows / entries | pairs/particle | bytes/particle | fluid particle-steps/s | 2-thread speed-up |")
+    out.append("|" + "---|" * (14 + len(MAIN_STAGES) - 1))
     by_key = {}
     for r in rows:
         by_key[(r["n_fluid"], r["preconditioner"], r["threads"])] = r
@@ -69,10 +69,11 @@ def scaling_section(rows):
         if r["threads"] == 2 and (r["n_fluid"], r["preconditioner"], 1) in by_key:
             one = by_key[(r["n_fluid"], r["preconditioner"], 1)]
             speedup = "%.2f×" % ((one["wall_s"] / one["steps"]) / (r["wall_s"] / r["steps"]))
-        out.append("| %d | %d | %s | %d | %d | %.1f | %s | %.1f | %.1f | %d / %d | %s | %.3g | %s |" % (
+        out.append("| %d | %d | %s | %d | %d | %.1f | %s | %.1f | %.1f | %d / %d | %s | %s | %.3g | %s |" % (
             r["n_fluid"], r["n_particles"], r["preconditioner"], r["threads"], r["steps"],
             ms_per_step(r, r["wall_s"]), " | ".join("%.1f" % m for m in main), other,
             r["ppe_iterations_mean"], r["ppe_rows"], r["ppe_nonzeros"],
+            "%.1f" % r["pairs_per_particle"] if "pairs_per_particle" in r else "–",
             "%.0f" % r["bytes_per_particle"] if r["bytes_per_particle"] is not None else "–",
             r["fluid_particle_steps_per_s"], speedup))
     out.append("")
@@ -137,6 +138,12 @@ def peer_section(isph_rows, peers):
                 name, scheme, dx, n, steps, pw, n * steps / pw if pw else float("nan"), wall / pw,
                 p.get("others_cpu_pct_during", "?")))
     out.append("")
+    searched = ["%s %g m: %d" % (r["tag"].rsplit("_", 1)[1], r["spacing"], r["guard_searches"])
+                for r in isph_rows if r["tag"].startswith("peer_") and "guard_searches" in r]
+    if searched:
+        out.append("Neighbour searches isph repeated because a particle had moved half the skin "
+                   "(whole run): " + ", ".join(searched) + ".")
+        out.append("")
     # Where the gap comes from: steps per 0.5 s and time per step, against each peer.
     out.append("Where the gap comes from (isph AMG, mean of a and b, against each peer):")
     out.append("")

@@ -180,9 +180,10 @@ impl Default for TimeSpec {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SolverSpec {
-    /// Relative residual tolerance ‖b − Ax‖/‖b‖ [-], in [1e-15, 0.1]. Default 1e-10 with the AMG
-    /// preconditioner, 1e-7 with Jacobi (docs/theory.md §6.5: impact pressure peaks need 1e-9
-    /// or tighter; Jacobi at 1e-10 costs thousands of iterations).
+    /// Relative residual tolerance ‖b − Ax‖/‖b‖ [-], in [1e-15, 0.1]. Default 1e-8 with the AMG
+    /// preconditioner, 1e-7 with Jacobi (docs/theory.md §6.5: over an ensemble of perturbed
+    /// dam breaks 1e-10 gave the same impact pressures as 1e-8, and 1e-7 lost a pressure plateau
+    /// once in six; Jacobi at 1e-8 costs hundreds of iterations more).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rel_tol: Option<Real>,
     /// Absolute residual floor (row-scaled system) [Pa]. Default 1e-9.
@@ -219,7 +220,7 @@ impl SolverSpec {
     pub fn rel_tol(&self) -> Real {
         self.rel_tol.unwrap_or(match self.preconditioner {
             Preconditioner::Jacobi => 1e-7,
-            Preconditioner::Amg { .. } => 1e-10,
+            Preconditioner::Amg { .. } => 1e-8,
         })
     }
 }
