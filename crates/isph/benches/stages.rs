@@ -33,6 +33,7 @@ use isph::math::{Real, Vector};
 use isph::neighbors::NeighborList;
 use isph::operators::{self, Correction, DensityField, Gradient};
 use isph::particles::Particles;
+use isph::pressure::amg::{AmgPreconditioner, Coarsening};
 use isph::pressure::assemble::{Assembly, AssemblyParams};
 use isph::pressure::solve::{BiCgStab, Preconditioner, SolveError};
 use isph::setup::{build, Geometry};
@@ -429,6 +430,17 @@ fn stages(c: &mut Criterion) {
     stage(c, "ppe/solve", cases, |b, case| {
         // Includes copying the warm start into x (under 1 % of a solve).
         b.iter(|| case.solve())
+    });
+    stage(c, "ppe/amg_setup", cases, |b, case| {
+        // A full setup of our smoothed-aggregation hierarchy (rebuild interval 1: every
+        // `prepare` after the first builds anew), which the step amortises over
+        // `rebuild_interval` solves (theory.md §6.5).
+        let mut amg = AmgPreconditioner::default();
+        let a = &case.assembly.matrix;
+        b.iter(|| {
+            amg.prepare(a, 1, Coarsening::SmoothedAggregation)
+                .expect("AMG setup")
+        })
     });
     stage(c, "ppe/solve_in_pool", cases, |b, case| {
         // The same solve inside `ThreadPool::install`: no job injection per parallel call.

@@ -47,11 +47,11 @@ pub struct Aggregation {
     pub of_row: Vec<u32>,
     /// Number of aggregates (the size of the next coarser level).
     pub count: usize,
-    /// Strong neighbours of each row (compressed rows: `strong_ptr[i]..strong_ptr[i + 1]`).
+    /// Strong entries of each row (compressed rows: `strong_ptr[i]..strong_ptr[i + 1]`), as
+    /// positions in the matrix's `col`/`val`: its column is the neighbour, its magnitude the
+    /// strength pass 2 compares (4 bytes an entry instead of a copied column and value, 12).
     strong_ptr: Vec<usize>,
-    strong_col: Vec<u32>,
-    /// `|a_ij|` of each strong entry (pass 2 joins the strongest).
-    strong_abs: Vec<f64>,
+    strong_at: Vec<u32>,
     /// Aggregates after pass 1.
     first_pass: Vec<u32>,
 }
@@ -74,18 +74,17 @@ impl Aggregation {
             }
         }
         self.strong_ptr.clear();
-        self.strong_col.clear();
-        self.strong_abs.clear();
+        self.strong_at.clear();
         self.strong_ptr.push(0);
         for i in 0..n {
-            let (cols, vals) = a.row(i);
-            for (&j, &v) in cols.iter().zip(vals) {
-                if self.of_row[j as usize] != ISOLATED && is_strong(i, j as usize, v, inv_diag) {
-                    self.strong_col.push(j);
-                    self.strong_abs.push(v.abs());
+            for k in a.row_ptr[i]..a.row_ptr[i + 1] {
+                let (j, v) = (a.col[k] as usize, a.val[k]);
+                if self.of_row[j] != ISOLATED && is_strong(i, j, v, inv_diag) {
+                    self.strong_at
+                        .push(u32::try_from(k).expect("matrix entries fit u32"));
                 }
             }
-            self.strong_ptr.push(self.strong_col.len());
+            self.strong_ptr.push(self.strong_at.len());
         }
 
         let mut count = 0u32;
@@ -93,11 +92,14 @@ impl Aggregation {
             if self.of_row[i] != FREE {
                 continue;
             }
-            let nbrs = &self.strong_col[self.strong_ptr[i]..self.strong_ptr[i + 1]];
-            if nbrs.iter().all(|&j| self.of_row[j as usize] == FREE) {
+            let nbrs = &self.strong_at[self.strong_ptr[i]..self.strong_ptr[i + 1]];
+            if nbrs
+                .iter()
+                .all(|&k| self.of_row[a.col[k as usize] as usize] == FREE)
+            {
                 self.of_row[i] = count;
-                for &j in nbrs {
-                    self.of_row[j as usize] = count;
+                for &k in nbrs {
+                    self.of_row[a.col[k as usize] as usize] = count;
                 }
                 count += 1;
             }
@@ -108,12 +110,12 @@ impl Aggregation {
             if self.of_row[i] != FREE {
                 continue;
             }
-            let (lo, hi) = (self.strong_ptr[i], self.strong_ptr[i + 1]);
             let mut best: Option<(f64, u32)> = None;
-            for k in lo..hi {
-                let agg = self.first_pass[self.strong_col[k] as usize];
-                if agg < ISOLATED && best.is_none_or(|(s, _)| self.strong_abs[k] > s) {
-                    best = Some((self.strong_abs[k], agg));
+            for &k in &self.strong_at[self.strong_ptr[i]..self.strong_ptr[i + 1]] {
+                let (j, strength) = (a.col[k as usize] as usize, a.val[k as usize].abs());
+                let agg = self.first_pass[j];
+                if agg < ISOLATED && best.is_none_or(|(s, _)| strength > s) {
+                    best = Some((strength, agg));
                 }
             }
             self.of_row[i] = match best {

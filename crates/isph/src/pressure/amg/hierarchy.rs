@@ -21,7 +21,7 @@
 
 use super::aggregation::Aggregation;
 use super::dense::DenseLu;
-use super::galerkin::{multiply, transpose};
+use super::galerkin::{galerkin, transpose, GalerkinScratch};
 use super::smoother::{sweep, Sweep};
 use crate::math::dot;
 use crate::pressure::csr::Csr;
@@ -140,7 +140,7 @@ pub struct SmoothedAggregation {
     coarse: DenseLu,
     coarse_dense: bool,
     aggregation: Aggregation,
-    ap: Csr,
+    galerkin: GalerkinScratch,
     marker: Vec<usize>,
 }
 
@@ -184,9 +184,8 @@ impl SmoothedAggregation {
             self.aggregation
                 .prolongator(op, inv_diag, rho, p, &mut self.marker);
             transpose(p, m, r, &mut self.marker);
-            multiply(op, p, m, &mut self.ap, &mut self.marker);
             let next = &mut coarse[0];
-            multiply(r, &self.ap, m, &mut next.a, &mut self.marker);
+            galerkin(r, op, p, m, &mut next.a, &mut self.galerkin);
             next.fit_own();
             k += 1;
         }
