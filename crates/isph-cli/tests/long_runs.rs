@@ -21,10 +21,10 @@ fn distribution(sim: &Simulation<2>) -> Distribution {
     let fluid = p.fluid();
     let (mut min_pair, mut max_nearest): (Real, Real) = (Real::INFINITY, 0.0);
     for i in fluid.clone() {
-        let (js, geo) = sim.neighbors.row(i);
+        let row = sim.neighbors.row(i);
         let mut nearest = Real::INFINITY;
-        for (&j, g) in js.iter().zip(geo) {
-            if fluid.contains(&(j as usize)) {
+        for (j, g) in row.iter() {
+            if fluid.contains(&j) {
                 nearest = nearest.min(g.r2().sqrt());
             }
         }

@@ -40,7 +40,7 @@ pub fn enforce_non_penetration<const D: usize>(
         .zip(fluid_vel.par_iter_mut())
         .enumerate()
         .map(|(k, (r, u))| {
-            let (js, _) = list.row(f0 + k);
+            let js = list.row(f0 + k).js();
             let nearest = js
                 .iter()
                 .map(|&j| j as usize)
@@ -141,7 +141,7 @@ pub fn separate_close_pairs<const D: usize>(
         .enumerate()
         .map(|(k, (r, u))| {
             let i = f0 + k;
-            let (js, _) = list.row(i);
+            let js = list.row(i).js();
             let mut dr = Vector::<D>::zeros();
             let mut du = Vector::<D>::zeros();
             for &j in js {

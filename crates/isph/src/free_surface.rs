@@ -46,10 +46,10 @@ pub fn first_moment<const D: usize>(
     kernel: &Kernel<D>,
     i: usize,
 ) -> Vector<D> {
-    let (_, geo) = list.row(i);
+    let row = list.row(i);
     let mut num = Vector::<D>::zeros();
     let mut den = kernel.value(0.0);
-    for g in geo {
+    for (_, g) in row.iter() {
         num -= g.r_ij() * g.w();
         den += g.w();
     }

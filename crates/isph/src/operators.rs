@@ -5,7 +5,7 @@
 
 use crate::kernel::Kernel;
 use crate::math::{det_inverse, Matrix, Real, Vector};
-use crate::neighbors::{NeighborList, PairGeometry};
+use crate::neighbors::{NeighborList, PairGeometry, Row};
 use rayon::prelude::*;
 use std::ops::Range;
 
@@ -39,8 +39,8 @@ pub fn density_summation<const D: usize>(
 ) {
     let w0 = kernel.value(0.0);
     out.par_iter_mut().enumerate().for_each(|(k, rho)| {
-        let (_, geo) = list.row(rows.start + k);
-        *rho = mass * (w0 + geo.iter().map(|g| g.w()).sum::<Real>());
+        let row = list.row(rows.start + k);
+        *rho = mass * (w0 + row.iter().map(|(_, g)| g.w()).sum::<Real>());
     });
 }
 
@@ -56,11 +56,10 @@ pub fn divergence<const D: usize>(
 ) {
     out.par_iter_mut().enumerate().for_each(|(k, div)| {
         let i = rows.start + k;
-        let (js, geo) = list.row(i);
-        let s: Real = js
+        let row = list.row(i);
+        let s: Real = row
             .iter()
-            .zip(geo)
-            .map(|(&j, g)| (velocity[i] - velocity[j as usize]).dot(&g.grad()))
+            .map(|(j, g)| (velocity[i] - velocity[j]).dot(&g.grad()))
             .sum();
         *div = -mass * s / density.at(i);
     });
@@ -90,11 +89,11 @@ pub fn corrected_divergence<const D: usize>(
 ) {
     out.par_iter_mut().enumerate().for_each(|(k, div)| {
         let i = rows.start + k;
-        let (js, geo) = list.row(i);
-        if let Some(minv) = moment_inverse(js, geo, |_| true, c) {
+        let row = list.row(i);
+        if let Some(minv) = moment_inverse(row, |_| true, c) {
             let mut s = Matrix::<D>::zeros();
-            for (&j, g) in js.iter().zip(geo) {
-                s += (velocity[j as usize] - velocity[i]) * ma_weight(g, c.eta2).transpose();
+            for (j, g) in row.iter() {
+                s += (velocity[j] - velocity[i]) * ma_weight(&g, c.eta2).transpose();
             }
             *div = (s * minv).trace();
         }
@@ -120,10 +119,9 @@ pub fn viscous<const D: usize, N: Fn(usize) -> Real + Sync>(
     let factor = 2.0 * (D as Real + 2.0) * mass;
     out.par_iter_mut().enumerate().for_each(|(k, acc)| {
         let i = rows.start + k;
-        let (js, geo) = list.row(i);
+        let row = list.row(i);
         let mut a = Vector::<D>::zeros();
-        for (&j, g) in js.iter().zip(geo) {
-            let j = j as usize;
+        for (j, g) in row.iter() {
             let u_ij = velocity[i] - velocity[j];
             let s = (nu(i) + nu(j)) * u_ij.dot(&g.r_ij())
                 / ((density.at(i) + density.at(j)) * (g.r2() + eta2));
@@ -181,15 +179,14 @@ impl Correction {
 /// Returns `None` when the guard fires, `det M_i < ε_M (tr M_i / D)^D` (near-singular:
 /// collinear or too few neighbours), so the caller falls back to the standard SPH form.
 pub fn moment_inverse<const D: usize, I: Fn(usize) -> bool>(
-    js: &[u32],
-    geo: &[PairGeometry<D>],
+    row: Row<'_, D>,
     include: I,
     c: Correction,
 ) -> Option<Matrix<D>> {
     let mut m = Matrix::<D>::zeros();
-    for (&j, g) in js.iter().zip(geo) {
+    for (j, g) in row.iter() {
         let r2 = g.r2();
-        if g.w() > 0.0 && r2 > 0.0 && include(j as usize) {
+        if g.w() > 0.0 && r2 > 0.0 && include(j) {
             m += g.r_ij() * g.r_ij().transpose() * (g.w() / (r2 + c.eta2));
         }
     }
@@ -205,19 +202,18 @@ pub fn moment_inverse<const D: usize, I: Fn(usize) -> bool>(
 /// the neighbours `j` with `include(j)`: `(∇u)_i = Σ_j (u_j − u_i) ⊗ B_ij · M_i⁻¹` (theory.md
 /// eq. 3.8); zero where the moment matrix fails the guard `ε_M`.
 pub fn velocity_gradient<const D: usize, I: Fn(usize) -> bool>(
-    js: &[u32],
-    geo: &[PairGeometry<D>],
+    row: Row<'_, D>,
     velocity: &[Vector<D>],
     i: usize,
     include: I,
     c: Correction,
 ) -> Matrix<D> {
-    match moment_inverse(js, geo, &include, c) {
+    match moment_inverse(row, &include, c) {
         Some(minv) => {
             let mut s = Matrix::<D>::zeros();
-            for (&j, g) in js.iter().zip(geo) {
-                if include(j as usize) {
-                    s += (velocity[j as usize] - velocity[i]) * ma_weight(g, c.eta2).transpose();
+            for (j, g) in row.iter() {
+                if include(j) {
+                    s += (velocity[j] - velocity[i]) * ma_weight(&g, c.eta2).transpose();
                 }
             }
             s * minv
@@ -231,18 +227,17 @@ pub fn velocity_gradient<const D: usize, I: Fn(usize) -> bool>(
 /// eq. 3.5): `(∇φ)_i = M_i⁻¹ Σ_j w_ij (φ_j − φ_i)` with the regularised weights of
 /// [`ma_weight`]. `None` where the guard rejects `M_i` (see [`moment_inverse`]).
 pub fn scalar_gradient<const D: usize, I: Fn(usize) -> bool>(
-    js: &[u32],
-    geo: &[PairGeometry<D>],
+    row: Row<'_, D>,
     phi: &[Real],
     i: usize,
     include: I,
     c: Correction,
 ) -> Option<Vector<D>> {
-    let minv = moment_inverse(js, geo, &include, c)?;
+    let minv = moment_inverse(row, &include, c)?;
     let mut s = Vector::<D>::zeros();
-    for (&j, g) in js.iter().zip(geo) {
-        if include(j as usize) {
-            s += ma_weight(g, c.eta2) * (phi[j as usize] - phi[i]);
+    for (j, g) in row.iter() {
+        if include(j) {
+            s += ma_weight(&g, c.eta2) * (phi[j] - phi[i]);
         }
     }
     Some(minv * s)
@@ -291,25 +286,24 @@ pub fn gradient<const D: usize>(
         .enumerate()
         .map(|(k, grad)| {
             let i = rows.start + k;
-            let (js, geo) = list.row(i);
+            let row = list.row(i);
             let mut s = Vector::<D>::zeros();
             if method == Gradient::StandardSph {
                 let rho_i = density.at(i);
-                for (&j, g) in js.iter().zip(geo) {
-                    let rho_j = density.at(j as usize);
-                    s += g.grad() * (phi[i] / (rho_i * rho_i) + phi[j as usize] / (rho_j * rho_j));
+                for (j, g) in row.iter() {
+                    let rho_j = density.at(j);
+                    s += g.grad() * (phi[i] / (rho_i * rho_i) + phi[j] / (rho_j * rho_j));
                 }
                 *grad = s * (mass * rho_i);
                 return 0;
             }
-            match scalar_gradient(js, geo, phi, i, |_| true, c) {
+            match scalar_gradient(row, phi, i, |_| true, c) {
                 Some(g) => {
                     *grad = g;
                     0
                 }
                 None => {
-                    for (&j, g) in js.iter().zip(geo) {
-                        let j = j as usize;
+                    for (j, g) in row.iter() {
                         s += g.grad() * (mass / density.at(j) * (phi[j] - phi[i]));
                     }
                     *grad = s;
@@ -385,12 +379,12 @@ mod tests {
             &mut out,
         );
         assert_eq!(fallbacks, 0);
-        // Exact for linear fields by construction (M⁻¹ Σ B e^T = I); only rounding remains. The
-        // field differences come from f64 positions, `r_ij` from the list's f32 copy (relative
-        // error ≤ 2⁻²⁴ ≈ 6e-8 a component), so the identity holds to that rounding times the
-        // condition of `M` (measured: 4.8e-9; 1.6e-16 when the list stored f64).
+        // Exact for linear fields by construction (M⁻¹ Σ B e^T = I); only rounding remains. `r_ij`
+        // is the f64 difference of the positions, and the f32-rounded `W_ij` weights `M` and `B`
+        // alike, so the identity holds to f64 rounding (measured 1.4e-16 to 6.2e-16; 4.8e-9 when
+        // the list stored `r_ij` in f32). 1e-12 leaves room for the condition of `M`.
         let err = (out[0] - slope).norm() / slope.norm();
-        assert!(err < 1e-6, "relative error {err:e}");
+        assert!(err < 1e-12, "relative error {err:e}");
     }
 
     #[test]
@@ -435,13 +429,11 @@ mod tests {
         let (rho0, mass) = (1000.0, 1000.0);
         let eta2 = (0.1 * ratio).powi(2);
         let phi = |p: &Vector<2>| p.norm_squared();
-        let (js, geo) = list.row(i);
-        rho0 * js
+        let row = list.row(i);
+        rho0 * row
             .iter()
-            .zip(geo)
-            .map(|(&j, g)| {
-                laplacian_coefficient(g, mass, rho0, rho0, eta2)
-                    * (phi(&pos[j as usize]) - phi(&pos[i]))
+            .map(|(j, g)| {
+                laplacian_coefficient(&g, mass, rho0, rho0, eta2) * (phi(&pos[j]) - phi(&pos[i]))
             })
             .sum::<Real>()
     }
@@ -473,12 +465,9 @@ mod tests {
             list.build(&kernel, &pos, kernel.support());
             let i = nearest(&pos, Vector::<D>::zeros());
             let eta2 = (0.1 * 1.2 as Real).powi(2);
-            let (js, geo) = list.row(i);
-            js.iter()
-                .zip(geo)
-                .map(|(&j, g)| {
-                    laplacian_coefficient(g, 1.0, 1.0, 1.0, eta2) * pos[j as usize][0].powi(2)
-                })
+            let row = list.row(i);
+            row.iter()
+                .map(|(j, g)| laplacian_coefficient(&g, 1.0, 1.0, 1.0, eta2) * pos[j][0].powi(2))
                 .sum()
         }
         let (l2, l3) = (lap_x2::<2>(), lap_x2::<3>());

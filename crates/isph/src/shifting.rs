@@ -298,12 +298,12 @@ impl Shifting {
             .enumerate()
             .map(|(k, ((shift, grad_u), grad_p))| {
                 let i = f0 + k;
-                let (js, geo) = list.row(i);
+                let row = list.row(i);
                 let mut grad_c = Vector::<D>::zeros();
                 let mut moment = Matrix::<D>::zeros();
                 let mut n_near = 0;
-                for (&j, g) in js.iter().zip(geo) {
-                    if g.w() <= 0.0 || !occupies[j as usize] {
+                for (j, g) in row.iter() {
+                    if g.w() <= 0.0 || !occupies[j] {
                         continue;
                     }
                     n_near += 1;
@@ -314,13 +314,13 @@ impl Shifting {
                 }
                 *grad_u = Matrix::<D>::zeros();
                 if correct_velocity {
-                    for (&j, g) in js.iter().zip(geo) {
-                        if fluid.contains(&(j as usize)) {
-                            *grad_u += (vel[j as usize] - vel[i]) * (g.grad() * volume).transpose();
+                    for (j, g) in row.iter() {
+                        if fluid.contains(&j) {
+                            *grad_u += (vel[j] - vel[i]) * (g.grad() * volume).transpose();
                         }
                     }
                 }
-                *grad_p = scalar_gradient(js, geo, pres, i, |_| true, correction)
+                *grad_p = scalar_gradient(row, pres, i, |_| true, correction)
                     .unwrap_or_else(Vector::<D>::zeros);
                 *shift = Vector::<D>::zeros();
                 if n_near <= D {
@@ -334,11 +334,9 @@ impl Shifting {
                             return 0;
                         }
                         free_surface[i]
-                            || js.iter().zip(geo).any(|(&j, g)| {
-                                g.w() > 0.0
-                                    && fluid.contains(&(j as usize))
-                                    && free_surface[j as usize]
-                            })
+                            || row
+                                .iter()
+                                .any(|(j, g)| g.w() > 0.0 && fluid.contains(&j) && free_surface[j])
                     }
                 };
                 let mut delta = -grad_c * diffusion.coefficient(h, vel[i].norm(), dt);

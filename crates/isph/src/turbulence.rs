@@ -48,8 +48,8 @@ impl Turbulence {
         let l2 = (smagorinsky * spacing).powi(2);
         out.par_iter_mut().enumerate().for_each(|(k, nu_t)| {
             let i = rows.start + k;
-            let (js, geo) = list.row(i);
-            let g = velocity_gradient(js, geo, velocity, i, |_| true, correction);
+            let row = list.row(i);
+            let g = velocity_gradient(row, velocity, i, |_| true, correction);
             let s = (g + g.transpose()) * 0.5;
             *nu_t = l2 * (2.0 * s.component_mul(&s).sum()).sqrt();
         });

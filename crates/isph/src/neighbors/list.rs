@@ -3,31 +3,70 @@
 use super::CellGrid;
 use crate::kernel::Kernel;
 use crate::math::{par_rows_mut, prefix_sum, Real, Vector};
-use nalgebra::SVector;
 use rayon::prelude::*;
 use std::ops::Range;
 
-/// Geometry of one pair `(i, j)`, cached once per configuration (theory.md §1):
-/// `r_ij = r_i − r_j`, `W_ij`, and the factor `F_ij = (dW/dr)/r` so that `∇_i W_ij = F_ij r_ij`.
+/// Geometry of one pair `(i, j)` as the operators read it (theory.md §1): `r_ij = r_i − r_j`,
+/// `W_ij`, and the factor `F_ij = (dW/dr)/r` so that `∇_i W_ij = F_ij r_ij`.
 ///
-/// Computed in f64 from the f64 positions, then stored in f32 (16 bytes a pair in 2D instead of
-/// 32; the list holds about 30 pairs a particle, so this is its largest array, issue 5). The
-/// accessors return f64. Rounding keeps `r_ji = −r_ij` exactly (the f64 difference is exactly
-/// antisymmetric and rounding to nearest is odd), so pair sums stay antisymmetric; the relative
-/// error of each stored value is at most 2⁻²⁴ ≈ 6·10⁻⁸ (docs/theory.md §1).
+/// Made on the fly by [`Row::iter`]: `r_ij` is the f64 difference of the positions the list was
+/// last evaluated at (so `r_ji = −r_ij` exactly), `W_ij` and `F_ij` come from the list's f32
+/// store. Only the kernel values are stored, 8 bytes a pair in any dimension: storing `r_ij` too
+/// took 16 bytes a pair in 2D, and the pairs are the largest array of a run (about 19 a
+/// particle, issue 5), while the positions cost 16 bytes a particle. The relative error of `W_ij`
+/// and `F_ij` is at most 2⁻²⁴ ≈ 6·10⁻⁸ (docs/theory.md §1).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PairGeometry<const D: usize> {
     /// `r_ij = r_i − r_j` [m].
-    r_ij: SVector<f32, D>,
+    r_ij: Vector<D>,
     /// Kernel value `W_ij` [m⁻ᴰ] (zero beyond the support `2h`, i.e. inside the skin).
-    w: f32,
+    w: Real,
     /// `F_ij = W'(r_ij)/r_ij` [m⁻ᴰ⁻²].
-    f: f32,
+    f: Real,
 }
 
 impl<const D: usize> PairGeometry<D> {
-    /// The pair at separation `r_ij` [m] for `kernel`, rounded to storage precision.
-    pub fn new(kernel: &Kernel<D>, r_ij: Vector<D>) -> Self {
+    /// `r_ij = r_i − r_j` [m].
+    #[inline]
+    pub fn r_ij(&self) -> Vector<D> {
+        self.r_ij
+    }
+
+    /// Kernel value `W_ij` [m⁻ᴰ].
+    #[inline]
+    pub fn w(&self) -> Real {
+        self.w
+    }
+
+    /// `F_ij = W'(r_ij)/r_ij` [m⁻ᴰ⁻²]; `∇_i W_ij = F_ij r_ij`.
+    #[inline]
+    pub fn f(&self) -> Real {
+        self.f
+    }
+
+    /// Kernel gradient `∇_i W_ij` [m⁻ᴰ⁻¹].
+    #[inline]
+    pub fn grad(&self) -> Vector<D> {
+        self.r_ij * self.f
+    }
+
+    /// Squared distance `r_ij²` [m²].
+    #[inline]
+    pub fn r2(&self) -> Real {
+        self.r_ij.norm_squared()
+    }
+}
+
+/// The stored part of a pair: `W_ij` and `F_ij` rounded to f32 ([`PairGeometry`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct KernelValues {
+    w: f32,
+    f: f32,
+}
+
+impl KernelValues {
+    /// `W(r)` and `W'(r)/r` of `kernel` at the separation `r_ij` [m].
+    fn new<const D: usize>(kernel: &Kernel<D>, r_ij: &Vector<D>) -> Self {
         let r = r_ij.norm();
         let f = if r > 0.0 {
             kernel.derivative(r) / r
@@ -35,35 +74,50 @@ impl<const D: usize> PairGeometry<D> {
             0.0
         };
         Self {
-            r_ij: r_ij.cast::<f32>(),
             w: kernel.value(r) as f32,
             f: f as f32,
         }
     }
+}
 
-    /// `r_ij = r_i − r_j` [m].
-    pub fn r_ij(&self) -> Vector<D> {
-        self.r_ij.cast::<Real>()
+/// The pairs of one particle `i` ([`NeighborList::row`]).
+#[derive(Clone, Copy, Debug)]
+pub struct Row<'a, const D: usize> {
+    i: usize,
+    js: &'a [u32],
+    values: &'a [KernelValues],
+    at: &'a [Vector<D>],
+}
+
+impl<'a, const D: usize> Row<'a, D> {
+    /// The neighbours `j`, in the list's order.
+    pub fn js(&self) -> &'a [u32] {
+        self.js
     }
 
-    /// Kernel value `W_ij` [m⁻ᴰ].
-    pub fn w(&self) -> Real {
-        Real::from(self.w)
+    /// Each neighbour `j` with the pair's geometry, in the list's order.
+    #[inline]
+    pub fn iter(&self) -> impl Iterator<Item = (usize, PairGeometry<D>)> + 'a {
+        let (r_i, at) = (self.at[self.i], self.at);
+        self.js.iter().zip(self.values).map(move |(&j, v)| {
+            let j = j as usize;
+            let geometry = PairGeometry {
+                r_ij: r_i - at[j],
+                w: Real::from(v.w),
+                f: Real::from(v.f),
+            };
+            (j, geometry)
+        })
     }
 
-    /// `F_ij = W'(r_ij)/r_ij` [m⁻ᴰ⁻²]; `∇_i W_ij = F_ij r_ij`.
-    pub fn f(&self) -> Real {
-        Real::from(self.f)
+    /// Number of neighbours.
+    pub fn len(&self) -> usize {
+        self.js.len()
     }
 
-    /// Kernel gradient `∇_i W_ij` [m⁻ᴰ⁻¹].
-    pub fn grad(&self) -> Vector<D> {
-        self.r_ij() * self.f()
-    }
-
-    /// Squared distance `r_ij²` [m²].
-    pub fn r2(&self) -> Real {
-        self.r_ij().norm_squared()
+    /// Whether the particle has no neighbour.
+    pub fn is_empty(&self) -> bool {
+        self.js.is_empty()
     }
 }
 
@@ -78,7 +132,9 @@ impl<const D: usize> PairGeometry<D> {
 pub struct NeighborList<const D: usize> {
     offsets: Vec<usize>,
     j: Vec<u32>,
-    geometry: Vec<PairGeometry<D>>,
+    values: Vec<KernelValues>,
+    /// The positions of the last evaluation (or search): `r_ij = at[i] − at[j]`.
+    at: Vec<Vector<D>>,
     counts: Vec<usize>,
     grid: CellGrid<D>,
     radius: Real,
@@ -113,20 +169,21 @@ impl<const D: usize> NeighborList<D> {
         prefix_sum(&self.counts, &mut self.offsets);
         let nnz = *self.offsets.last().unwrap_or(&0);
         self.j.resize(nnz, 0);
-        self.geometry
-            .resize(nnz, PairGeometry::new(kernel, Vector::<D>::zeros()));
+        self.values.resize(nnz, KernelValues::default());
+        self.at.clear();
+        self.at.extend_from_slice(positions);
         par_rows_mut(
             &self.offsets,
             &mut self.j,
-            &mut self.geometry,
+            &mut self.values,
             &mut self.counts,
-            &|i, js, geo, _| {
+            &|i, js, values, _| {
                 let mut k = 0;
                 grid.for_each_candidate(&positions[i], |j| {
                     let r_ij = positions[i] - positions[j];
                     if j != i && r_ij.norm_squared() < r2max {
                         js[k] = j as u32;
-                        geo[k] = PairGeometry::new(kernel, r_ij);
+                        values[k] = KernelValues::new(kernel, &r_ij);
                         k += 1;
                     }
                 });
@@ -151,14 +208,15 @@ impl<const D: usize> NeighborList<D> {
             self.build(kernel, positions, self.radius);
             return true;
         }
+        self.at.copy_from_slice(positions);
         par_rows_mut(
             &self.offsets,
             &mut self.j,
-            &mut self.geometry,
+            &mut self.values,
             &mut self.counts,
-            &|i, js, geo, _| {
-                for (g, &j) in geo.iter_mut().zip(js.iter()) {
-                    *g = PairGeometry::new(kernel, positions[i] - positions[j as usize]);
+            &|i, js, values, _| {
+                for (v, &j) in values.iter_mut().zip(js.iter()) {
+                    *v = KernelValues::new(kernel, &(positions[i] - positions[j as usize]));
                 }
             },
         );
@@ -175,10 +233,16 @@ impl<const D: usize> NeighborList<D> {
         self.radius
     }
 
-    /// Neighbour indices and pair geometry of particle `i`.
-    pub fn row(&self, i: usize) -> (&[u32], &[PairGeometry<D>]) {
+    /// The neighbours of particle `i` and their pair geometry.
+    #[inline]
+    pub fn row(&self, i: usize) -> Row<'_, D> {
         let r = self.offsets[i]..self.offsets[i + 1];
-        (&self.j[r.clone()], &self.geometry[r])
+        Row {
+            i,
+            js: &self.j[r.clone()],
+            values: &self.values[r],
+            at: &self.at,
+        }
     }
 
     /// Number of rows (particles).
@@ -249,17 +313,15 @@ mod tests {
         list.build(&kernel, positions, radius);
         let expected = brute_force(positions, radius);
         for (i, exp) in expected.iter().enumerate() {
-            let (js, geo) = list.row(i);
-            let mut got = js.to_vec();
+            let mut got = list.row(i).js().to_vec();
             got.sort_unstable();
             assert_eq!(&got, exp, "row {i}");
-            for (g, &j) in geo.iter().zip(js) {
-                let r_ij = positions[i] - positions[j as usize];
-                assert_eq!(g.r_ij(), r_ij.cast::<f32>().cast::<Real>());
+            for (j, g) in list.row(i).iter() {
+                let r_ij = positions[i] - positions[j];
+                assert_eq!(g.r_ij(), r_ij);
                 assert_eq!(g.w(), Real::from(kernel.value(r_ij.norm()) as f32));
-                let rev = list.row(j as usize);
-                let back = rev.1[rev.0.iter().position(|&k| k as usize == i).unwrap()];
-                assert_eq!(back.r_ij(), -g.r_ij(), "stored r_ji = -r_ij exactly");
+                let (_, back) = list.row(j).iter().find(|&(k, _)| k == i).unwrap();
+                assert_eq!(back.r_ij(), -g.r_ij(), "r_ji = -r_ij exactly");
                 assert_eq!((back.w(), back.f()), (g.w(), g.f()));
             }
         }
@@ -318,7 +380,7 @@ mod tests {
         // Particle 17 moved 0.0101 and another could move as far towards it: only a new
         // search is sure to hold every pair within 2h.
         let expected = brute_force(&moved, 0.12);
-        let mut got = list.row(17).0.to_vec();
+        let mut got = list.row(17).js().to_vec();
         got.sort_unstable();
         assert_eq!(got, expected[17]);
     }
@@ -336,12 +398,10 @@ mod tests {
             .collect();
         list.evaluate(&kernel, &moved);
         for i in 0..moved.len() {
-            let (js, geo) = list.row(i);
-            for (g, &j) in geo.iter().zip(js) {
-                assert_eq!(
-                    g.r_ij(),
-                    (moved[i] - moved[j as usize]).cast::<f32>().cast::<Real>()
-                );
+            for (j, g) in list.row(i).iter() {
+                let r_ij = moved[i] - moved[j];
+                assert_eq!(g.r_ij(), r_ij);
+                assert_eq!(g.f(), Real::from(KernelValues::new(&kernel, &r_ij).f));
             }
         }
     }

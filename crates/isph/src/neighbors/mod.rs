@@ -5,4 +5,4 @@ mod grid;
 mod list;
 
 pub use grid::CellGrid;
-pub use list::{NeighborList, PairGeometry};
+pub use list::{NeighborList, PairGeometry, Row};

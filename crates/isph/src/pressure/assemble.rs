@@ -153,10 +153,10 @@ impl Assembly {
                     RowKind::Dirichlet => 1,
                     RowKind::Dummy => 2,
                     kind => {
-                        let (js, geo) = list.row(i);
-                        let kept = js.iter().zip(geo).filter(|&(&j, g)| {
-                            stores(kind, particles, wet, side, i, j as usize, g)
-                        });
+                        let row = list.row(i);
+                        let kept = row
+                            .iter()
+                            .filter(|&(j, g)| stores(kind, particles, wet, side, i, j, &g));
                         1 + kept.count()
                     }
                 };
@@ -172,7 +172,7 @@ impl Assembly {
         let g = params.gravity;
         let Csr { row_ptr, col, val } = &mut self.matrix;
         par_rows_mut(row_ptr, col, val, &mut self.rhs, &|i, cols, vals, rhs| {
-            let (js, geo) = list.row(i);
+            let row = list.row(i);
             let a_dyn = g - particles.acceleration[i];
             cols[0] = i as u32;
             match kinds[i] {
@@ -192,18 +192,12 @@ impl Assembly {
                 }
                 RowKind::Laplacian => {
                     let mut diag = 0.0;
-                    let kept = js.iter().zip(geo).filter(|&(&j, g)| {
-                        stores(RowKind::Laplacian, particles, wet, side, i, j as usize, g)
+                    let kept = row.iter().filter(|&(j, g)| {
+                        stores(RowKind::Laplacian, particles, wet, side, i, j, &g)
                     });
-                    for (k, (&j, g)) in kept.enumerate() {
-                        let a = laplacian_coefficient(
-                            g,
-                            mass,
-                            density.at(i),
-                            density.at(j as usize),
-                            eta2,
-                        );
-                        cols[k + 1] = j;
+                    for (k, (j, g)) in kept.enumerate() {
+                        let a = laplacian_coefficient(&g, mass, density.at(i), density.at(j), eta2);
+                        cols[k + 1] = j as u32;
                         vals[k + 1] = -a;
                         diag += a;
                     }
@@ -212,16 +206,16 @@ impl Assembly {
                 }
                 RowKind::Neumann => {
                     let include = |j: usize| neumann_neighbour(particles, wet, i, j, side);
-                    let minv = moment_inverse(js, geo, include, params.correction)
+                    let minv = moment_inverse(row, include, params.correction)
                         .expect("row_kind checked the moment matrix");
                     let n_w = particles.normal[i];
                     let mut diag = 0.0;
-                    let kept = js.iter().zip(geo).filter(|&(&j, g)| {
-                        stores(RowKind::Neumann, particles, wet, side, i, j as usize, g)
-                    });
-                    for (k, (&j, g)) in kept.enumerate() {
-                        let c = n_w.dot(&(minv * ma_weight(g, params.correction.eta2)));
-                        cols[k + 1] = j;
+                    let kept = row
+                        .iter()
+                        .filter(|&(j, g)| stores(RowKind::Neumann, particles, wet, side, i, j, &g));
+                    for (k, (j, g)) in kept.enumerate() {
+                        let c = n_w.dot(&(minv * ma_weight(&g, params.correction.eta2)));
+                        cols[k + 1] = j as u32;
                         vals[k + 1] = -c;
                         diag += c;
                     }
@@ -231,20 +225,12 @@ impl Assembly {
                 RowKind::Extrapolation => {
                     let mut diag = 0.0;
                     let mut r = 0.0;
-                    let kept = js.iter().zip(geo).filter(|&(&j, g)| {
-                        stores(
-                            RowKind::Extrapolation,
-                            particles,
-                            wet,
-                            side,
-                            i,
-                            j as usize,
-                            g,
-                        )
+                    let kept = row.iter().filter(|&(j, g)| {
+                        stores(RowKind::Extrapolation, particles, wet, side, i, j, &g)
                     });
-                    for (k, (&j, g)) in kept.enumerate() {
+                    for (k, (j, g)) in kept.enumerate() {
                         let w = g.w();
-                        cols[k + 1] = j;
+                        cols[k + 1] = j as u32;
                         vals[k + 1] = -w;
                         diag += w;
                         r += w * rho0 * a_dyn.dot(&g.r_ij());
@@ -268,11 +254,9 @@ fn has_fluid_neighbour<const D: usize>(
     side: Real,
 ) -> bool {
     let fluid = particles.fluid();
-    let (js, geo) = list.row(i);
-    js.iter().zip(geo).any(|(&j, g)| {
-        let j = j as usize;
-        g.w() > 0.0 && fluid.contains(&j) && in_front(particles, i, j, side)
-    })
+    let row = list.row(i);
+    row.iter()
+        .any(|(j, g)| g.w() > 0.0 && fluid.contains(&j) && in_front(particles, i, j, side))
 }
 
 /// Whether neighbour `j` of row `i`, of kind `kind`, has a coefficient in the matrix: inside the
@@ -322,7 +306,7 @@ fn row_kind<const D: usize>(
     side: Real,
     i: usize,
 ) -> RowKind {
-    let (js, geo) = list.row(i);
+    let row = list.row(i);
     match particles.kind(i) {
         ParticleKind::Dummy => RowKind::Dummy,
         ParticleKind::Fluid => {
@@ -344,14 +328,14 @@ fn row_kind<const D: usize>(
                 WallCondition::Extrapolation => RowKind::Extrapolation,
                 WallCondition::NeumannGradient => {
                     let include = |j: usize| neumann_neighbour(particles, wet, i, j, side);
-                    let Some(minv) = moment_inverse(js, geo, include, params.correction) else {
+                    let Some(minv) = moment_inverse(row, include, params.correction) else {
                         return RowKind::Extrapolation;
                     };
                     let n_w = particles.normal[i];
                     let (mut sum, mut abs) = (0.0, 0.0);
-                    for (&j, g) in js.iter().zip(geo) {
-                        if include(j as usize) && g.w() > 0.0 {
-                            let c = n_w.dot(&(minv * ma_weight(g, params.correction.eta2)));
+                    for (j, g) in row.iter() {
+                        if include(j) && g.w() > 0.0 {
+                            let c = n_w.dot(&(minv * ma_weight(&g, params.correction.eta2)));
                             sum += c;
                             abs += c.abs();
                         }
