@@ -106,9 +106,10 @@ impl Default for Collision {
 /// Jeong & Kim 2011, *Comput. Methods Appl. Mech. Eng.* 200:1113–1125): two fluid particles
 /// closer than `distance Δx` are pushed apart symmetrically to that distance and their
 /// approaching normal velocity `v_n = (u_i − u_j)·n_ij < 0` is changed by `−(1 + e) v_n / 2`
-/// each. The correction of particle `i` is gathered from a snapshot of positions and velocities
-/// (`scratch`), so the result does not depend on the order or the thread count, and pairs act
-/// symmetrically (momentum is conserved). Returns the number of particles corrected.
+/// each. The correction of particle `i` is gathered from a snapshot of the fluid's positions and
+/// velocities (`scratch`, any content on entry), so the result does not depend on the order or
+/// the thread count, and pairs act symmetrically (momentum is conserved). Returns the number of
+/// particles corrected.
 ///
 /// Without it, pairs of particles that drift onto each other in the fast, thin dam-break front
 /// (no longer repelled: the cubic B-spline gradient vanishes at `r → 0`) set off blow-ups.
@@ -117,7 +118,7 @@ pub fn separate_close_pairs<const D: usize>(
     particles: &mut Particles<D>,
     list: &NeighborList<D>,
     spacing: Real,
-    scratch: &mut (Vec<Vector<D>>, Vec<Vector<D>>),
+    scratch: (&mut Vec<Vector<D>>, &mut Vec<Vector<D>>),
 ) -> usize {
     let Collision::Pairwise {
         distance,
@@ -130,9 +131,9 @@ pub fn separate_close_pairs<const D: usize>(
     let f0 = fluid.start;
     let (pos0, vel0) = scratch;
     pos0.clear();
-    pos0.extend_from_slice(&particles.position);
+    pos0.extend_from_slice(&particles.position[fluid.clone()]);
     vel0.clear();
-    vel0.extend_from_slice(&particles.velocity);
+    vel0.extend_from_slice(&particles.velocity[fluid.clone()]);
     let (pos0, vel0) = (&*pos0, &*vel0);
     let dmin = distance * spacing;
     particles.position[fluid.clone()]
@@ -149,14 +150,14 @@ pub fn separate_close_pairs<const D: usize>(
                 if !fluid.contains(&j) {
                     continue;
                 }
-                let r_ij = pos0[i] - pos0[j];
+                let r_ij = pos0[k] - pos0[j - f0];
                 let dist = r_ij.norm();
                 if dist >= dmin || dist == 0.0 {
                     continue;
                 }
                 let n = r_ij / dist;
                 dr += n * (0.5 * (dmin - dist));
-                let vn = (vel0[i] - vel0[j]).dot(&n);
+                let vn = (vel0[k] - vel0[j - f0]).dot(&n);
                 if vn < 0.0 {
                     du -= n * (0.5 * (1.0 + restitution) * vn);
                 }

@@ -153,6 +153,16 @@ pub fn prefix_sum(counts: &[usize], offsets: &mut Vec<usize>) {
     }
 }
 
+/// Serial in-place running sum `v[r] ← v[0] + … + v[r]`: turns `[0, c_0, c_1, …]` into the
+/// offsets of rows of lengths `c_0, c_1, …` (as [`prefix_sum`], without a separate counts array).
+pub fn accumulate(v: &mut [usize]) {
+    let mut acc = 0;
+    for x in v {
+        acc += *x;
+        *x = acc;
+    }
+}
+
 /// Determinant and inverse of a small `D × D` matrix (`D` = 1, 2 or 3) by cofactors.
 ///
 /// Written out because nalgebra's generic `determinant`/`try_inverse` need dimension bounds that

@@ -184,9 +184,11 @@ pub const BLOW_UP_SPEED_RATIO: Real = 50.0;
 /// Reusable per-step buffers: after the first step, `step` allocates nothing.
 #[derive(Debug, Default)]
 struct Scratch<const D: usize> {
+    /// The viscous term of S2 (fluid); after S7 with `gradient` the collision model's snapshot.
     viscous: Vec<Vector<D>>,
     divergence: Vec<Real>,
     source: Vec<Real>,
+    /// The pressure gradient of S7 (fluid).
     gradient: Vec<Vector<D>>,
     assembly: Assembly,
     solver: BiCgStab,
@@ -195,7 +197,6 @@ struct Scratch<const D: usize> {
     shift: ShiftScratch<D>,
     occupies: Vec<bool>,
     eddy: Vec<Real>,
-    snapshot: (Vec<Vector<D>>, Vec<Vector<D>>),
 }
 
 /// The neighbour-search skin in units of `C_CFL h`. The list is searched at `r^n` and evaluated
@@ -352,7 +353,8 @@ impl<const D: usize> Simulation<D> {
             &mut self.particles,
             &self.neighbors,
             self.params.spacing,
-            &mut self.scratch.snapshot,
+            // Free after S2 and S7: the snapshot of the collision model.
+            (&mut self.scratch.viscous, &mut self.scratch.gradient),
         );
         let n_wall_corrections = boundary::enforce_non_penetration(
             &mut self.particles,

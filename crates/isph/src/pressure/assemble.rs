@@ -19,7 +19,7 @@
 
 use super::csr::Csr;
 use crate::kernel::Kernel;
-use crate::math::{par_rows_mut, prefix_sum, Real, Vector};
+use crate::math::{accumulate, par_rows_mut, Real, Vector};
 use crate::neighbors::{NeighborList, PairGeometry};
 use crate::operators::{
     laplacian_coefficient, ma_weight, moment_inverse, Correction, DensityField,
@@ -82,7 +82,6 @@ pub struct Assembly {
     /// Whether each particle carries a pressure a Neumann wall row may use: fluid, and wall
     /// particles with a fluid neighbour on their fluid side.
     pub wet: Vec<bool>,
-    lengths: Vec<usize>,
     /// The assembled (row-scaled) matrix.
     pub matrix: Csr,
     /// The right-hand side (row-scaled) [Pa].
@@ -143,9 +142,12 @@ impl Assembly {
         self.kinds.par_iter_mut().enumerate().for_each(|(i, kind)| {
             *kind = row_kind(params, list, particles, wet, side, i);
         });
-        self.lengths.resize(n, 0);
+        // Row lengths into `row_ptr[1..]`, then summed in place into the offsets.
+        let row_ptr = &mut self.matrix.row_ptr;
+        row_ptr.clear();
+        row_ptr.resize(n + 1, 0);
         let kinds = &self.kinds;
-        self.lengths
+        row_ptr[1..]
             .par_iter_mut()
             .enumerate()
             .for_each(|(i, len)| {
@@ -161,7 +163,7 @@ impl Assembly {
                     }
                 };
             });
-        prefix_sum(&self.lengths, &mut self.matrix.row_ptr);
+        accumulate(row_ptr);
         let nnz = *self.matrix.row_ptr.last().unwrap_or(&0);
         self.matrix.col.resize(nnz, 0);
         self.matrix.val.resize(nnz, 0.0);

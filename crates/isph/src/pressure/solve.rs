@@ -164,7 +164,8 @@ pub enum SolveError {
 /// reused, so [`BiCgStab::solve`] allocates nothing after warm-up.
 #[derive(Debug, Default)]
 pub struct BiCgStab {
-    /// Residual `r` (recurrence, replaced by the true `b − A x` at restarts).
+    /// Residual `r` (recurrence, replaced by the true `b − A x` at restarts); between the half
+    /// step and the end of an iteration it holds `s = r − α v` (no vector of its own).
     r: Vec<f64>,
     /// Shadow residual `r̂`.
     r_hat: Vec<f64>,
@@ -172,15 +173,14 @@ pub struct BiCgStab {
     p: Vec<f64>,
     /// `v = A K⁻¹ p`.
     v: Vec<f64>,
-    /// Half-step residual `s = r − α v`.
-    s: Vec<f64>,
     /// `t = A K⁻¹ s`.
     t: Vec<f64>,
     /// Preconditioned direction `p̂ = K⁻¹ p`.
     phat: Vec<f64>,
     /// Preconditioned half-step residual `ŝ = K⁻¹ s`.
     shat: Vec<f64>,
-    /// Jacobi preconditioner `K⁻¹ = 1 / a_ii` (`1` where `a_ii` is zero or missing).
+    /// Jacobi preconditioner `K⁻¹ = 1 / a_ii` (`1` where `a_ii` is zero or missing); empty while
+    /// the AMG one is in use.
     diag_inv: Vec<f64>,
     /// The AMG hierarchy, when [`Preconditioner::Amg`] is selected.
     amg: AmgPreconditioner,
@@ -212,18 +212,16 @@ impl BiCgStab {
         self.amg.setups()
     }
 
-    /// Sizes every workspace vector to `n` (allocates only when `n` exceeds the capacity).
+    /// Sizes the Krylov vectors to `n` (allocates only when `n` exceeds the capacity).
     fn resize(&mut self, n: usize) {
         for w in [
             &mut self.r,
             &mut self.r_hat,
             &mut self.p,
             &mut self.v,
-            &mut self.s,
             &mut self.t,
             &mut self.phat,
             &mut self.shat,
-            &mut self.diag_inv,
         ] {
             w.resize(n, 0.0);
         }
@@ -231,6 +229,7 @@ impl BiCgStab {
 
     /// Fills `diag_inv` with `1 / a_ii`, or `1` where the diagonal is zero or missing.
     fn jacobi(&mut self, a: &Csr) {
+        self.diag_inv.resize(a.n_rows(), 0.0);
         self.diag_inv
             .par_iter_mut()
             .with_min_len(MIN_LEN)
@@ -397,26 +396,31 @@ impl BiCgStab {
                 ((rho / rho_prev) * (alpha / omega), omega)
             };
             let fresh = first;
-            self.p
+            // On a fresh start p and v hold stale data: never read them.
+            let direction = |p: f64, r: f64, v: f64| {
+                if fresh {
+                    r
+                } else {
+                    r + beta * (p - omega_prev * v)
+                }
+            };
+            let pairs = self
+                .p
                 .par_iter_mut()
                 .with_min_len(MIN_LEN)
-                .zip(self.phat.par_iter_mut())
                 .zip(self.r.par_iter())
-                .zip(self.v.par_iter())
-                .zip(self.diag_inv.par_iter())
-                .for_each(|((((p, ph), &r), &v), &d)| {
-                    // On a fresh start p and v hold stale data: never read them.
-                    *p = if fresh {
-                        r
-                    } else {
-                        r + beta * (*p - omega_prev * v)
-                    };
-                    if !amg {
-                        *ph = d * *p;
-                    }
-                });
+                .zip(self.v.par_iter());
             if amg {
+                pairs.for_each(|((p, &r), &v)| *p = direction(*p, r, v));
                 self.amg.apply(a, &self.p, &mut self.phat);
+            } else {
+                pairs
+                    .zip(self.phat.par_iter_mut())
+                    .zip(self.diag_inv.par_iter())
+                    .for_each(|((((p, &r), &v), ph), &d)| {
+                        *p = direction(*p, r, v);
+                        *ph = d * *p;
+                    });
             }
             first = false;
             rho_prev = rho;
@@ -433,25 +437,26 @@ impl BiCgStab {
             }
             alpha = rho / r_hat_v;
 
-            // s = rᵢ₋₁ − α vᵢ, ŝ = K⁻¹ s
-            self.s
+            // s = rᵢ₋₁ − α vᵢ (into r), ŝ = K⁻¹ s
+            let half_step = self
+                .r
                 .par_iter_mut()
                 .with_min_len(MIN_LEN)
-                .zip(self.shat.par_iter_mut())
-                .zip(self.r.par_iter())
-                .zip(self.v.par_iter())
-                .zip(self.diag_inv.par_iter())
-                .for_each(|((((s, sh), &r), &v), &d)| {
-                    *s = r - alpha * v;
-                    if !amg {
-                        *sh = d * *s;
-                    }
-                });
+                .zip(self.v.par_iter());
             if amg {
-                self.amg.apply(a, &self.s, &mut self.shat);
+                half_step.for_each(|(r, &v)| *r -= alpha * v);
+                self.amg.apply(a, &self.r, &mut self.shat);
+            } else {
+                half_step
+                    .zip(self.shat.par_iter_mut())
+                    .zip(self.diag_inv.par_iter())
+                    .for_each(|(((r, &v), sh), &d)| {
+                        *r -= alpha * v;
+                        *sh = d * *r;
+                    });
             }
             it += 1;
-            let s_norm = norm(&self.s);
+            let s_norm = norm(&self.r);
             if !s_norm.is_finite() {
                 return Err(SolveError::NonFinite { iterations: it });
             }
@@ -467,7 +472,7 @@ impl BiCgStab {
             // t = A ŝ, ωᵢ = (t, s) / (t, t)
             a.mul_vec(&self.shat, &mut self.t);
             let tt = dot(&self.t, &self.t);
-            let ts = dot(&self.t, &self.s);
+            let ts = dot(&self.t, &self.r);
             if !(tt.is_finite() && ts.is_finite()) {
                 return Err(SolveError::NonFinite { iterations: it });
             }
@@ -487,11 +492,10 @@ impl BiCgStab {
                 .zip(self.r.par_iter_mut())
                 .zip(self.phat.par_iter())
                 .zip(self.shat.par_iter())
-                .zip(self.s.par_iter())
                 .zip(self.t.par_iter())
-                .for_each(|(((((x, r), &ph), &sh), &s), &t)| {
+                .for_each(|((((x, r), &ph), &sh), &t)| {
                     *x += alpha * ph + omega * sh;
-                    *r = s - omega * t;
+                    *r -= omega * t;
                 });
             r_norm = norm(&self.r);
             if !r_norm.is_finite() {
@@ -1009,7 +1013,6 @@ mod tests {
                 s.r_hat.as_ptr(),
                 s.p.as_ptr(),
                 s.v.as_ptr(),
-                s.s.as_ptr(),
                 s.t.as_ptr(),
                 s.phat.as_ptr(),
                 s.shat.as_ptr(),

@@ -46,7 +46,8 @@ struct Level {
     /// `P_k` (rows of this level × rows of the next), `R_k = P_kᵀ`.
     p: Csr,
     r: Csr,
-    /// Correction, right-hand side, residual and the smoother's copy.
+    /// Correction and right-hand side (empty on level 0, whose are the caller's `z` and `r`),
+    /// residual and the smoother's copy.
     x: Vec<f64>,
     b: Vec<f64>,
     res: Vec<f64>,
@@ -54,26 +55,25 @@ struct Level {
 }
 
 impl Level {
-    /// Sizes the vectors for the operator `a` and fills `inv_diag` from it.
+    /// Sizes the residual and smoother vectors for the operator `a` and fills `inv_diag` from
+    /// it (level 0).
     fn fit(&mut self, a: &Csr) {
         let n = a.n_rows();
-        for v in [
-            &mut self.x,
-            &mut self.b,
-            &mut self.res,
-            &mut self.old,
-            &mut self.inv_diag,
-        ] {
+        for v in [&mut self.res, &mut self.old, &mut self.inv_diag] {
             v.clear();
             v.resize(n, 0.0);
         }
         fill_inv_diag(a, &mut self.inv_diag);
     }
 
-    /// [`Level::fit`] for the level's own operator.
+    /// [`Level::fit`] for the level's own operator, with its correction and right-hand side.
     fn fit_own(&mut self) {
         let a = std::mem::take(&mut self.a);
         self.fit(&a);
+        for v in [&mut self.x, &mut self.b] {
+            v.clear();
+            v.resize(a.n_rows(), 0.0);
+        }
         self.a = a;
     }
 }
@@ -170,8 +170,8 @@ impl SmoothedAggregation {
                 inv_diag,
                 p,
                 r,
-                x,
                 res,
+                old,
                 ..
             } = &mut fine[k];
             let op = if k == 0 { a } else { &*level_a };
@@ -180,7 +180,7 @@ impl SmoothedAggregation {
             if m == 0 || 10 * m > 9 * n {
                 break;
             }
-            let rho = spectral_radius(op, inv_diag, x, res);
+            let rho = spectral_radius(op, inv_diag, res, old);
             self.aggregation
                 .prolongator(op, inv_diag, rho, p, &mut self.marker);
             transpose(p, m, r, &mut self.marker);
@@ -214,13 +214,13 @@ impl SmoothedAggregation {
             .collect()
     }
 
-    /// `z = M⁻¹ r`, one V-cycle (module documentation) on the current matrix `a`.
+    /// `z = M⁻¹ r`, one V-cycle (module documentation) on the current matrix `a`. Level 0
+    /// works on `r` and `z` themselves.
     ///
     /// # Panics
     /// If [`SmoothedAggregation::setup`] has not run for a matrix of `a`'s size.
     pub fn apply(&mut self, a: &Csr, r: &[f64], z: &mut [f64]) {
         let last = self.depth - 1;
-        self.levels[0].b.copy_from_slice(r);
         for k in 0..last {
             let (fine, coarse) = self.levels.split_at_mut(k + 1);
             let Level {
@@ -233,13 +233,17 @@ impl SmoothedAggregation {
                 old,
                 ..
             } = &mut fine[k];
-            let op = if k == 0 { a } else { &*level_a };
+            let (op, b, x): (&Csr, &[f64], &mut [f64]) = if k == 0 {
+                (a, r, &mut *z)
+            } else {
+                (&*level_a, b, x)
+            };
             x.par_iter_mut().with_min_len(512).for_each(|v| *v = 0.0);
             sweep(op, inv_diag, b, x, old, Sweep::Forward);
             op.residual(b, x, res);
             restrict.mul_vec(res, &mut coarse[0].b);
         }
-        self.solve_coarsest(a);
+        self.solve_coarsest(a, r, z);
         for k in (0..last).rev() {
             let (fine, coarse) = self.levels.split_at_mut(k + 1);
             let Level {
@@ -251,14 +255,18 @@ impl SmoothedAggregation {
                 old,
                 ..
             } = &mut fine[k];
-            let op = if k == 0 { a } else { &*level_a };
+            let (op, b, x): (&Csr, &[f64], &mut [f64]) = if k == 0 {
+                (a, r, &mut *z)
+            } else {
+                (&*level_a, b, x)
+            };
             p.mul_add_vec(&coarse[0].x, x);
             sweep(op, inv_diag, b, x, old, Sweep::Backward);
         }
-        z.copy_from_slice(&self.levels[0].x);
     }
 
-    fn solve_coarsest(&mut self, a: &Csr) {
+    /// The coarsest level's correction; `r`, `z` are level 0's (used when it is the coarsest).
+    fn solve_coarsest(&mut self, a: &Csr, r: &[f64], z: &mut [f64]) {
         let k = self.depth - 1;
         let Level {
             a: level_a,
@@ -268,11 +276,12 @@ impl SmoothedAggregation {
             old,
             ..
         } = &mut self.levels[k];
+        let (op, b, x): (&Csr, &[f64], &mut [f64]) =
+            if k == 0 { (a, r, z) } else { (&*level_a, b, x) };
         if self.coarse_dense {
             self.coarse.solve(b, x);
             return;
         }
-        let op = if k == 0 { a } else { &*level_a };
         x.fill(0.0);
         for _ in 0..COARSE_SWEEPS {
             sweep(op, inv_diag, b, x, old, Sweep::Forward);
