@@ -172,8 +172,10 @@ enum SurfaceRule {
 #[derive(Clone, Debug, Default)]
 pub struct ShiftScratch<const D: usize> {
     shift: Vec<Vector<D>>,
-    velocity_gradient: Vec<Matrix<D>>,
-    pressure_gradient: Vec<Vector<D>>,
+    /// The Taylor corrections `(∇u)_i δr_i` and `(∇P)_i · δr_i`, formed where the gradients are
+    /// (storing the gradients took 24 more bytes a fluid particle in 2D).
+    velocity_correction: Vec<Vector<D>>,
+    pressure_correction: Vec<Real>,
 }
 
 /// What a shifting pass did.
@@ -284,19 +286,17 @@ impl Shifting {
         let cap = max_shift * spacing;
         scratch.shift.resize(fluid.len(), Vector::<D>::zeros());
         scratch
-            .velocity_gradient
-            .resize(fluid.len(), Matrix::<D>::zeros());
-        scratch
-            .pressure_gradient
+            .velocity_correction
             .resize(fluid.len(), Vector::<D>::zeros());
+        scratch.pressure_correction.resize(fluid.len(), 0.0);
         let (vel, pres): (&[Vector<D>], &[Real]) = (velocity, pressure);
         let n_tangential: usize = scratch
             .shift
             .par_iter_mut()
-            .zip(scratch.velocity_gradient.par_iter_mut())
-            .zip(scratch.pressure_gradient.par_iter_mut())
+            .zip(scratch.velocity_correction.par_iter_mut())
+            .zip(scratch.pressure_correction.par_iter_mut())
             .enumerate()
-            .map(|(k, ((shift, grad_u), grad_p))| {
+            .map(|(k, ((shift, du), dp))| {
                 let i = f0 + k;
                 let row = list.row(i);
                 let mut grad_c = Vector::<D>::zeros();
@@ -312,17 +312,9 @@ impl Shifting {
                         * (volume * tensile * repulsive_factor(g.f(), g.r2(), inner, slope_inner));
                     moment -= g.grad() * g.r_ij().transpose() * volume;
                 }
-                *grad_u = Matrix::<D>::zeros();
-                if correct_velocity {
-                    for (j, g) in row.iter() {
-                        if fluid.contains(&j) {
-                            *grad_u += (vel[j] - vel[i]) * (g.grad() * volume).transpose();
-                        }
-                    }
-                }
-                *grad_p = scalar_gradient(row, pres, i, |_| true, correction)
-                    .unwrap_or_else(Vector::<D>::zeros);
                 *shift = Vector::<D>::zeros();
+                *du = Vector::<D>::zeros();
+                *dp = 0.0;
                 if n_near <= D {
                     return 0;
                 }
@@ -352,13 +344,25 @@ impl Shifting {
                     delta *= cap / len;
                 }
                 *shift = delta;
+                if correct_velocity {
+                    let mut grad_u = Matrix::<D>::zeros();
+                    for (j, g) in row.iter() {
+                        if fluid.contains(&j) {
+                            grad_u += (vel[j] - vel[i]) * (g.grad() * volume).transpose();
+                        }
+                    }
+                    *du = grad_u * delta;
+                }
+                let grad_p = scalar_gradient(row, pres, i, |_| true, correction)
+                    .unwrap_or_else(Vector::<D>::zeros);
+                *dp = grad_p.dot(&delta);
                 usize::from(near_surface)
             })
             .sum();
-        let (shift, grad_u, grad_p) = (
+        let (shift, du, dp) = (
             &scratch.shift,
-            &scratch.velocity_gradient,
-            &scratch.pressure_gradient,
+            &scratch.velocity_correction,
+            &scratch.pressure_correction,
         );
         position[fluid.clone()]
             .par_iter_mut()
@@ -368,9 +372,9 @@ impl Shifting {
             .for_each(|(k, ((x, u), p))| {
                 *x += shift[k];
                 if correct_velocity {
-                    *u += grad_u[k] * shift[k];
+                    *u += du[k];
                 }
-                *p += grad_p[k].dot(&shift[k]);
+                *p += dp[k];
             });
         let max_shift = crate::math::max_by(shift.len(), |k| shift[k].norm());
         ShiftReport {

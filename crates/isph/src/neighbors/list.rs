@@ -2,7 +2,7 @@
 
 use super::CellGrid;
 use crate::kernel::Kernel;
-use crate::math::{par_rows_mut, prefix_sum, Real, Vector};
+use crate::math::{accumulate, par_rows_mut, Real, Vector};
 use rayon::prelude::*;
 use std::ops::Range;
 
@@ -135,7 +135,6 @@ pub struct NeighborList<const D: usize> {
     values: Vec<KernelValues>,
     /// The positions of the last evaluation (or search): `r_ij = at[i] − at[j]`.
     at: Vec<Vector<D>>,
-    counts: Vec<usize>,
     grid: CellGrid<D>,
     radius: Real,
     /// The kernel support `2h` of the last search [m]; `radius − support` is the skin.
@@ -156,17 +155,22 @@ impl<const D: usize> NeighborList<D> {
         self.grid.build(positions, radius);
         let r2max = radius * radius;
         let grid = &self.grid;
-        self.counts.resize(positions.len(), 0);
-        self.counts.par_iter_mut().enumerate().for_each(|(i, c)| {
-            let mut n = 0;
-            grid.for_each_candidate(&positions[i], |j| {
-                if j != i && (positions[i] - positions[j]).norm_squared() < r2max {
-                    n += 1;
-                }
+        // Pair counts into `offsets[1..]`, then summed in place into the row offsets.
+        self.offsets.clear();
+        self.offsets.resize(positions.len() + 1, 0);
+        self.offsets[1..]
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(i, c)| {
+                let mut n = 0;
+                grid.for_each_candidate(&positions[i], |j| {
+                    if j != i && (positions[i] - positions[j]).norm_squared() < r2max {
+                        n += 1;
+                    }
+                });
+                *c = n;
             });
-            *c = n;
-        });
-        prefix_sum(&self.counts, &mut self.offsets);
+        accumulate(&mut self.offsets);
         let nnz = *self.offsets.last().unwrap_or(&0);
         self.j.resize(nnz, 0);
         self.values.resize(nnz, KernelValues::default());
@@ -176,7 +180,7 @@ impl<const D: usize> NeighborList<D> {
             &self.offsets,
             &mut self.j,
             &mut self.values,
-            &mut self.counts,
+            &mut no_row_data(positions.len()),
             &|i, js, values, _| {
                 let mut k = 0;
                 grid.for_each_candidate(&positions[i], |j| {
@@ -213,7 +217,7 @@ impl<const D: usize> NeighborList<D> {
             &self.offsets,
             &mut self.j,
             &mut self.values,
-            &mut self.counts,
+            &mut no_row_data(positions.len()),
             &|i, js, values, _| {
                 for (v, &j) in values.iter_mut().zip(js.iter()) {
                     *v = KernelValues::new(kernel, &(positions[i] - positions[j as usize]));
@@ -282,6 +286,12 @@ impl<const D: usize> NeighborList<D> {
                 .map(|&k| k - range.start as u32),
         );
     }
+}
+
+/// The per-row slice [`par_rows_mut`] hands out, for the list's rows that need none: `()` takes
+/// no memory, so this allocates nothing.
+fn no_row_data(rows: usize) -> Vec<()> {
+    vec![(); rows]
 }
 
 #[cfg(test)]
