@@ -48,9 +48,11 @@ pub struct Particles<const D: usize> {
     pub position_star: Vec<Vector<D>>,
     /// Predicted velocity `u*` [m s⁻¹].
     pub velocity_star: Vec<Vector<D>>,
-    /// Solid acceleration `U̇` at boundary particles [m s⁻²] (zero for fluid).
+    /// Solid acceleration `U̇` of each boundary particle [m s⁻²], indexed over `boundary()`
+    /// (a fluid particle has none: 16 bytes a fluid particle saved, issue 5).
     pub acceleration: Vec<Vector<D>>,
-    /// Unit wall normal pointing into the fluid (wall particles; zero otherwise) [-].
+    /// Unit wall normal pointing into the fluid [-] of each boundary particle, indexed over
+    /// `boundary()` (zero for dummies).
     pub normal: Vec<Vector<D>>,
     /// For a dummy particle, the index of the wall particle on its normal line; otherwise [`NO_PARTNER`].
     pub wall_partner: Vec<u32>,
@@ -100,7 +102,6 @@ impl<const D: usize> Particles<D> {
     ) -> Self {
         let all: Vec<&NewParticle<D>> = walls.iter().chain(dummies).chain(fluid).collect();
         let n = all.len();
-        let zeros = vec![Vector::<D>::zeros(); n];
         Self {
             mass,
             id: (0..n as u64).collect(),
@@ -108,8 +109,8 @@ impl<const D: usize> Particles<D> {
             velocity: all.iter().map(|p| p.velocity).collect(),
             position_star: all.iter().map(|p| p.position).collect(),
             velocity_star: all.iter().map(|p| p.velocity).collect(),
-            acceleration: zeros.clone(),
-            normal: all.iter().map(|p| p.normal).collect(),
+            acceleration: vec![Vector::<D>::zeros(); walls.len() + dummies.len()],
+            normal: walls.iter().chain(dummies).map(|p| p.normal).collect(),
             wall_partner: all
                 .iter()
                 .map(|p| match p.kind {
@@ -216,8 +217,6 @@ impl<const D: usize> Particles<D> {
             self.velocity[kept] = self.velocity[i];
             self.position_star[kept] = self.position_star[i];
             self.velocity_star[kept] = self.velocity_star[i];
-            self.acceleration[kept] = self.acceleration[i];
-            self.normal[kept] = self.normal[i];
             self.wall_partner[kept] = self.wall_partner[i];
             self.pressure[kept] = self.pressure[i];
             self.density[kept] = self.density[i];
@@ -230,8 +229,6 @@ impl<const D: usize> Particles<D> {
         self.velocity.truncate(kept);
         self.position_star.truncate(kept);
         self.velocity_star.truncate(kept);
-        self.acceleration.truncate(kept);
-        self.normal.truncate(kept);
         self.wall_partner.truncate(kept);
         self.pressure.truncate(kept);
         self.density.truncate(kept);

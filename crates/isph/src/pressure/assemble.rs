@@ -175,7 +175,8 @@ impl Assembly {
         let Csr { row_ptr, col, val } = &mut self.matrix;
         par_rows_mut(row_ptr, col, val, &mut self.rhs, &|i, cols, vals, rhs| {
             let row = list.row(i);
-            let a_dyn = g - particles.acceleration[i];
+            // The solid's acceleration on boundary rows; fluid rows have none.
+            let a_dyn = particles.acceleration.get(i).map_or(g, |a| g - a);
             cols[0] = i as u32;
             match kinds[i] {
                 RowKind::Dirichlet => {
