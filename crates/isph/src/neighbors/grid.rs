@@ -19,7 +19,8 @@ pub struct CellGrid<const D: usize> {
     cell_start: Vec<usize>,
     /// Particle indices ordered by cell, then by index (stable counting sort).
     sorted: Vec<u32>,
-    cell_of: Vec<usize>,
+    /// Cell of each particle (`u32`: a grid of more cells would not fit in memory anyway).
+    cell_of: Vec<u32>,
     counts: Vec<usize>,
 }
 
@@ -47,23 +48,28 @@ impl<const D: usize> CellGrid<D> {
             self.dims[c] = (((hi[c] - self.origin[c]) / cell_size).floor() as usize) + 1;
         }
         let n_cells: usize = self.dims.iter().product();
+        assert!(
+            u32::try_from(n_cells).is_ok(),
+            "cell grid of {n_cells} cells: more than 2^32"
+        );
         let (origin, dims) = (self.origin, self.dims);
         self.cell_of.resize(positions.len(), 0);
         self.cell_of
             .par_iter_mut()
             .zip(positions.par_iter())
             .for_each(|(cell, p)| {
-                *cell = linear_index(&cell_coords(p, &origin, cell_size, &dims), &dims)
+                *cell = linear_index(&cell_coords(p, &origin, cell_size, &dims), &dims) as u32
             });
         self.counts.clear();
         self.counts.resize(n_cells, 0);
         for &c in &self.cell_of {
-            self.counts[c] += 1;
+            self.counts[c as usize] += 1;
         }
         crate::math::prefix_sum(&self.counts, &mut self.cell_start);
         self.counts.copy_from_slice(&self.cell_start[..n_cells]);
         self.sorted.resize(positions.len(), 0);
         for (i, &c) in self.cell_of.iter().enumerate() {
+            let c = c as usize;
             self.sorted[self.counts[c]] = i as u32;
             self.counts[c] += 1;
         }

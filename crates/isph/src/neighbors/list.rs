@@ -3,6 +3,7 @@
 use super::CellGrid;
 use crate::kernel::Kernel;
 use crate::math::{accumulate, par_rows_mut, Real, Vector};
+use nalgebra::SVector;
 use rayon::prelude::*;
 use std::ops::Range;
 
@@ -139,8 +140,9 @@ pub struct NeighborList<const D: usize> {
     radius: Real,
     /// The kernel support `2h` of the last search [m]; `radius − support` is the skin.
     support: Real,
-    /// The positions of the last search.
-    anchor: Vec<Vector<D>>,
+    /// The positions of the last search, in f32 (the guard needs only a bound on the
+    /// displacement: see [`Self::evaluate`]).
+    anchor: Vec<SVector<f32, D>>,
     /// Searches [`Self::evaluate`] had to repeat because a particle moved too far.
     guard_searches: usize,
 }
@@ -151,7 +153,8 @@ impl<const D: usize> NeighborList<D> {
         self.radius = radius;
         self.support = kernel.support();
         self.anchor.clear();
-        self.anchor.extend_from_slice(positions);
+        self.anchor
+            .extend(positions.iter().map(|r| r.cast::<f32>()));
         self.grid.build(positions, radius);
         let r2max = radius * radius;
         let grid = &self.grid;
@@ -201,13 +204,18 @@ impl<const D: usize> NeighborList<D> {
     /// `true` is returned. The rows then change; callers evaluate before they read them.
     pub fn evaluate(&mut self, kernel: &Kernel<D>, positions: &[Vector<D>]) -> bool {
         debug_assert_eq!(positions.len(), self.anchor.len());
-        let moved2 = positions
+        // |r − r_search| ≤ |r − a| + |a − r_search|, and rounding to f32 moved each component
+        // of `a` by at most 2⁻²⁴ of itself: so the bound below never underestimates the move.
+        let moved = positions
             .par_iter()
             .zip(self.anchor.par_iter())
-            .map(|(r, a)| (r - a).norm_squared())
+            .map(|(r, a)| {
+                let a = a.cast::<Real>();
+                (r - a).norm() + a.norm() * Real::from(f32::EPSILON)
+            })
             .reduce(|| 0.0, Real::max);
         let half_skin = 0.5 * (self.radius - self.support);
-        if moved2 >= half_skin * half_skin {
+        if moved >= half_skin {
             self.guard_searches += 1;
             self.build(kernel, positions, self.radius);
             return true;

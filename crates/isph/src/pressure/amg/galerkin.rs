@@ -7,32 +7,76 @@
 //! (`../shared/docs/dependencies.md`) allocate their results.
 
 use crate::pressure::csr::Csr;
+use rayon::prelude::*;
 
-/// `t = aᵀ` for an `a` with `n_cols` columns. Each row of `t` lists its entries in increasing
-/// row index of `a` (repeated entries of `a` stay separate). `count` is scratch.
-pub fn transpose(a: &Csr, n_cols: usize, t: &mut Csr, count: &mut Vec<usize>) {
-    count.clear();
-    count.resize(n_cols + 1, 0);
-    for &j in &a.col {
-        count[j as usize + 1] += 1;
-    }
-    for j in 0..n_cols {
-        count[j + 1] += count[j];
-    }
-    t.row_ptr.clear();
-    t.row_ptr.extend_from_slice(count);
-    t.col.clear();
-    t.col.resize(a.nnz(), 0);
-    t.val.clear();
-    t.val.resize(a.nnz(), 0.0);
-    for i in 0..a.n_rows() {
-        let (cols, vals) = a.row(i);
-        for (&j, &v) in cols.iter().zip(vals) {
-            let slot = &mut count[j as usize];
-            t.col[*slot] = i as u32;
-            t.val[*slot] = v;
-            *slot += 1;
+/// The restriction `R = Pᵀ`, kept as positions in `P`: row `J` lists the entries of column `J`
+/// of `P` in increasing row of `P` (repeated entries stay separate), each as that row and the
+/// entry's index in `P`'s `col`/`val`. The values are read from `P`, so an entry takes 8 bytes
+/// instead of a copied value's 12 (issue 5).
+#[derive(Debug, Default)]
+pub struct Transpose {
+    row_ptr: Vec<usize>,
+    col: Vec<u32>,
+    at: Vec<u32>,
+}
+
+impl Transpose {
+    /// Builds the transpose of `p` (`n_cols` columns). `count` is scratch.
+    pub fn build(&mut self, p: &Csr, n_cols: usize, count: &mut Vec<usize>) {
+        count.clear();
+        count.resize(n_cols + 1, 0);
+        for &j in &p.col {
+            count[j as usize + 1] += 1;
         }
+        for j in 0..n_cols {
+            count[j + 1] += count[j];
+        }
+        self.row_ptr.clear();
+        self.row_ptr.extend_from_slice(count);
+        self.col.clear();
+        self.col.resize(p.nnz(), 0);
+        self.at.clear();
+        self.at.resize(p.nnz(), 0);
+        for i in 0..p.n_rows() {
+            for k in p.row_ptr[i]..p.row_ptr[i + 1] {
+                let slot = &mut count[p.col[k] as usize];
+                self.col[*slot] = i as u32;
+                self.at[*slot] = u32::try_from(k).expect("prolongator entries fit u32");
+                *slot += 1;
+            }
+        }
+    }
+
+    /// Number of rows (columns of `P`).
+    pub fn n_rows(&self) -> usize {
+        self.row_ptr.len().saturating_sub(1)
+    }
+
+    /// Row `big_j` of `R` as `(column, value)`, the values read from `p` (the matrix it was built
+    /// from).
+    #[inline]
+    pub fn row<'a>(&'a self, p: &'a Csr, big_j: usize) -> impl Iterator<Item = (usize, f64)> + 'a {
+        let r = self.row_ptr[big_j]..self.row_ptr[big_j + 1];
+        self.col[r.clone()]
+            .iter()
+            .zip(&self.at[r])
+            .map(|(&i, &k)| (i as usize, p.val[k as usize]))
+    }
+
+    /// `y = R x = Pᵀ x`, parallel over the rows of `y`, each summed serially in storage order
+    /// (bit-identical at any thread count). Allocates nothing.
+    pub fn mul_vec(&self, p: &Csr, x: &[f64], y: &mut [f64]) {
+        assert_eq!(
+            y.len(),
+            self.n_rows(),
+            "Transpose::mul_vec: y has the wrong length"
+        );
+        y.par_iter_mut()
+            .with_min_len(512)
+            .enumerate()
+            .for_each(|(big_j, y)| {
+                *y = self.row(p, big_j).fold(0.0, |acc, (i, v)| acc + v * x[i]);
+            });
     }
 }
 
@@ -50,7 +94,7 @@ pub struct GalerkinScratch {
 }
 
 /// The Galerkin operator `c = r a p` (Vaněk, Mandel & Brezina 1996 eq. 3.5), `r = pᵀ`
-/// (`n_cols × n`), `a` (`n × n`), `p` (`n × n_cols`).
+/// (`n_cols × n`, built from `p`), `a` (`n × n`), `p` (`n × n_cols`).
 ///
 /// Row `I` is formed in two sparse products (Gustavson's row-by-row method twice): first the row
 /// `t = Σ_i r_Ii a_i·` of `R A` over the fine columns, then `c_I· = Σ_k t_k p_k·`. Forming `R (A P)`
@@ -60,7 +104,7 @@ pub struct GalerkinScratch {
 /// once, in order of first appearance; the sums run in storage order, so the result does not
 /// depend on the scratch's content.
 pub fn galerkin(
-    r: &Csr,
+    r: &Transpose,
     a: &Csr,
     p: &Csr,
     n_cols: usize,
@@ -79,9 +123,8 @@ pub fn galerkin(
     for big_i in 0..r.n_rows() {
         ra_cols.clear();
         ra_vals.clear();
-        let (r_cols, r_vals) = r.row(big_i);
-        for (&i, &r_ii) in r_cols.iter().zip(r_vals) {
-            let (a_cols, a_vals) = a.row(i as usize);
+        for (i, r_ii) in r.row(p, big_i) {
+            let (a_cols, a_vals) = a.row(i);
             for (&k, &a_ik) in a_cols.iter().zip(a_vals) {
                 let slot = &mut fine[k as usize];
                 let pos = *slot as usize;
@@ -136,13 +179,32 @@ mod tests {
         let mut rng = Lcg(7);
         let a = random(40, 40, 5, &mut rng); // with repeated columns
         let p = random(40, 12, 3, &mut rng);
-        let (mut r, mut c, mut count) = (Csr::new(), Csr::new(), Vec::new());
-        transpose(&p, 12, &mut r, &mut count);
-        let (da, dp, dr) = (dense(&a, 40), dense(&p, 12), dense(&r, 40));
+        let (mut r, mut c, mut count) = (Transpose::default(), Csr::new(), Vec::new());
+        r.build(&p, 12, &mut count);
+        let (da, dp) = (dense(&a, 40), dense(&p, 12));
+        let mut dr = vec![vec![0.0; 40]; 12];
+        for (big_j, row) in dr.iter_mut().enumerate() {
+            let rows: Vec<usize> = r.row(&p, big_j).map(|(i, _)| i).collect();
+            assert!(
+                rows.windows(2).all(|w| w[0] <= w[1]),
+                "row {big_j}: {rows:?}"
+            );
+            for (i, v) in r.row(&p, big_j) {
+                row[i] += v;
+            }
+        }
         for i in 0..40 {
             for j in 0..12 {
                 assert_eq!(dp[i][j], dr[j][i]);
             }
+        }
+        // R x against the dense transpose, summed in the same order.
+        let x: Vec<f64> = (0..40).map(|i| (i as f64 * 0.7).cos()).collect();
+        let mut y = vec![0.0; 12];
+        r.mul_vec(&p, &x, &mut y);
+        for (big_j, &y) in y.iter().enumerate() {
+            let want: f64 = (0..40).map(|i| dr[big_j][i] * x[i]).sum();
+            assert!((y - want).abs() < 1e-13, "row {big_j}");
         }
         let mut scratch = GalerkinScratch::default();
         galerkin(&r, &a, &p, 12, &mut c, &mut scratch);
@@ -171,8 +233,8 @@ mod tests {
         // result.
         let before = c.clone();
         let q = random(40, 30, 4, &mut rng);
-        let (mut rq, mut cq) = (Csr::new(), Csr::new());
-        transpose(&q, 30, &mut rq, &mut count);
+        let (mut rq, mut cq) = (Transpose::default(), Csr::new());
+        rq.build(&q, 30, &mut count);
         galerkin(&rq, &a, &q, 30, &mut cq, &mut scratch);
         galerkin(&r, &a, &p, 12, &mut c, &mut scratch);
         assert_eq!(before, c);

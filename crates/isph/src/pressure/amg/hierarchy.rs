@@ -21,7 +21,7 @@
 
 use super::aggregation::Aggregation;
 use super::dense::DenseLu;
-use super::galerkin::{galerkin, transpose, GalerkinScratch};
+use super::galerkin::{galerkin, GalerkinScratch, Transpose};
 use super::smoother::{sweep, Sweep};
 use crate::math::dot;
 use crate::pressure::csr::Csr;
@@ -45,7 +45,7 @@ struct Level {
     inv_diag: Vec<f64>,
     /// `P_k` (rows of this level × rows of the next), `R_k = P_kᵀ`.
     p: Csr,
-    r: Csr,
+    r: Transpose,
     /// Correction and right-hand side (empty on level 0, whose are the caller's `z` and `r`),
     /// residual and the smoother's copy.
     x: Vec<f64>,
@@ -183,7 +183,7 @@ impl SmoothedAggregation {
             let rho = spectral_radius(op, inv_diag, res, old);
             self.aggregation
                 .prolongator(op, inv_diag, rho, p, &mut self.marker);
-            transpose(p, m, r, &mut self.marker);
+            r.build(p, m, &mut self.marker);
             let next = &mut coarse[0];
             galerkin(r, op, p, m, &mut next.a, &mut self.galerkin);
             next.fit_own();
@@ -226,12 +226,12 @@ impl SmoothedAggregation {
             let Level {
                 a: level_a,
                 inv_diag,
+                p,
                 r: restrict,
                 x,
                 b,
                 res,
                 old,
-                ..
             } = &mut fine[k];
             let (op, b, x): (&Csr, &[f64], &mut [f64]) = if k == 0 {
                 (a, r, &mut *z)
@@ -241,7 +241,7 @@ impl SmoothedAggregation {
             x.par_iter_mut().with_min_len(512).for_each(|v| *v = 0.0);
             sweep(op, inv_diag, b, x, old, Sweep::Forward);
             op.residual(b, x, res);
-            restrict.mul_vec(res, &mut coarse[0].b);
+            restrict.mul_vec(p, res, &mut coarse[0].b);
         }
         self.solve_coarsest(a, r, z);
         for k in (0..last).rev() {
