@@ -351,7 +351,7 @@ pub fn summary(loaded: &LoadedCase) -> String {
     let _ = writeln!(
         s,
         "memory      ≈ {:.1} MiB (estimate)",
-        estimated_bytes(n, support_particles) / 1048576.0
+        estimated_bytes(n, sim.neighbors.n_pairs(), support_particles) / 1048576.0
     );
     let _ = writeln!(
         s,
@@ -402,13 +402,18 @@ pub fn summary(loaded: &LoadedCase) -> String {
     s
 }
 
-/// Rough memory estimate [bytes]: particle arrays, the neighbour list with a search radius of
-/// 2.5 h (pairs of 36 bytes), and the PPE matrix (12 bytes per entry) with the solver vectors.
-fn estimated_bytes(n: usize, support_particles: Real) -> Real {
-    let per_particle = 8.0 * 16.0 * 2.0 + 8.0 * 8.0;
-    let pairs = support_particles * (2.5f64 / 2.0).powi(2);
-    let per_pair = 36.0 + 12.0;
-    n as Real * (per_particle + pairs * per_pair + 10.0 * 8.0)
+/// Memory estimate [bytes] for `n` particles and `pairs` stored neighbour pairs, from the layout
+/// measured on the 2D peer dam break (valgrind massif at 100 k particles, issue 5): 12 bytes a
+/// stored pair (index and f32 kernel values), 12 bytes a PPE matrix entry (one per pair within
+/// `2h`, `support_particles` a row, plus the diagonal), and about 550 bytes a particle for the
+/// particle arrays, the step's scratch, the Krylov vectors and the AMG hierarchy. It came to
+/// 1013 bytes a particle there, against 1014 measured (peak resident, `isph bench`).
+fn estimated_bytes(n: usize, pairs: usize, support_particles: Real) -> Real {
+    const PER_PARTICLE: Real = 550.0;
+    const PER_PAIR: Real = 12.0;
+    const PER_MATRIX_ENTRY: Real = 12.0;
+    n as Real * (PER_PARTICLE + PER_MATRIX_ENTRY * (support_particles + 1.0))
+        + pairs as Real * PER_PAIR
 }
 
 /// A range check `(field, value, lo, hi)` that names the field and its line on failure.
