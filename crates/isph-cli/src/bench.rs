@@ -53,6 +53,9 @@ pub struct BenchReport {
     pub ppe_iterations: (f64, usize),
     /// Rows and stored entries of the last step's PPE matrix.
     pub ppe_size: (usize, usize),
+    /// Rows and stored entries of each level of the AMG hierarchy after the last step, finest
+    /// first (empty without our smoothed aggregation).
+    pub amg_levels: Vec<(usize, usize)>,
     /// Timed steps whose PPE did not converge.
     pub unconverged: usize,
     /// Stored neighbour pairs per particle (radius `2h + skin`) after the last step.
@@ -100,6 +103,18 @@ impl BenchReport {
             self.ppe_size.0,
             self.ppe_size.1
         );
+        if !self.amg_levels.is_empty() {
+            let levels: Vec<String> = self
+                .amg_levels
+                .iter()
+                .map(|(rows, entries)| format!("{rows}/{entries}"))
+                .collect();
+            s += &format!(
+                "AMG         {} levels, rows/entries {}\n",
+                self.amg_levels.len(),
+                levels.join(", ")
+            );
+        }
         s += &format!(
             "neighbours  {:.1} pairs/particle, {} searches repeated (a particle moved half the skin)\n",
             self.pairs_per_particle, self.guard_searches
@@ -131,11 +146,17 @@ impl BenchReport {
             .map(|(n, t)| format!("\"{n}\":{t:.6}"))
             .collect::<Vec<_>>()
             .join(",");
+        let levels = self
+            .amg_levels
+            .iter()
+            .map(|(rows, entries)| format!("[{rows},{entries}]"))
+            .collect::<Vec<_>>()
+            .join(",");
         let memory = self
             .bytes_per_particle
             .map_or("null".to_string(), |b| format!("{b:.1}"));
         format!(
-            "{{\"case\":\"{}\",\"spacing\":{},\"n_fluid\":{},\"n_particles\":{},\"threads\":{},\"preconditioner\":\"{}\",\"steps\":{},\"simulated_s\":{:.6},\"wall_s\":{:.6},\"setup_s\":{:.6},\"fluid_particle_steps_per_s\":{:.1},\"ppe_iterations_mean\":{:.2},\"ppe_iterations_max\":{},\"ppe_rows\":{},\"ppe_nonzeros\":{},\"unconverged\":{},\"pairs_per_particle\":{:.2},\"guard_searches\":{},\"bytes_per_particle\":{},\"triad_gb_s\":{:.3},\"stage_s\":{{{}}}}}",
+            "{{\"case\":\"{}\",\"spacing\":{},\"n_fluid\":{},\"n_particles\":{},\"threads\":{},\"preconditioner\":\"{}\",\"steps\":{},\"simulated_s\":{:.6},\"wall_s\":{:.6},\"setup_s\":{:.6},\"fluid_particle_steps_per_s\":{:.1},\"ppe_iterations_mean\":{:.2},\"ppe_iterations_max\":{},\"ppe_rows\":{},\"ppe_nonzeros\":{},\"amg_levels\":[{}],\"unconverged\":{},\"pairs_per_particle\":{:.2},\"guard_searches\":{},\"bytes_per_particle\":{},\"triad_gb_s\":{:.3},\"stage_s\":{{{}}}}}",
             self.case,
             self.spacing,
             self.n_fluid,
@@ -151,6 +172,7 @@ impl BenchReport {
             self.ppe_iterations.1,
             self.ppe_size.0,
             self.ppe_size.1,
+            levels,
             self.unconverged,
             self.pairs_per_particle,
             self.guard_searches,
@@ -294,6 +316,7 @@ pub fn bench(loaded: &LoadedCase, options: &BenchOptions) -> Result<BenchReport>
     let simulated = sim.time - t0;
     let matrix = sim.ppe_matrix();
     let ppe_size = (matrix.n_rows(), matrix.nnz());
+    let amg_levels = sim.ppe_hierarchy().unwrap_or_default();
     let pairs_per_particle = sim.neighbors.n_pairs() as f64 / sim.particles.len().max(1) as f64;
     let guard_searches = sim.neighbors.guard_searches() - guard_before;
     drop(sim);
@@ -311,6 +334,7 @@ pub fn bench(loaded: &LoadedCase, options: &BenchOptions) -> Result<BenchReport>
         stages,
         ppe_iterations: (iterations as f64 / steps.max(1) as f64, max_iterations),
         ppe_size,
+        amg_levels,
         unconverged,
         pairs_per_particle,
         guard_searches,
@@ -445,5 +469,9 @@ mod tests {
         let json = report.json();
         assert!(json.starts_with('{') && json.ends_with('}') && !json.contains('\n'));
         assert!(json.contains("\"ppe/solve\":"), "{json}");
+        // The default AMG: the finest level is the PPE matrix, the levels shrink.
+        assert_eq!(report.amg_levels.first(), Some(&report.ppe_size));
+        assert!(report.amg_levels.windows(2).all(|w| w[1].0 < w[0].0));
+        assert!(json.contains("\"amg_levels\":[["), "{json}");
     }
 }

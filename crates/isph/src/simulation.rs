@@ -318,6 +318,14 @@ impl<const D: usize> Simulation<D> {
         self.scratch.solver.preconditioner_setups()
     }
 
+    /// Rows and entries of each level of the PPE's smoothed-aggregation hierarchy, finest first
+    /// (`None` with the other preconditioners or before the first solve).
+    pub fn ppe_hierarchy(&self) -> Option<Vec<(usize, usize)>> {
+        self.scratch
+            .solver
+            .hierarchy_shape(&self.scratch.assembly.matrix)
+    }
+
     /// Starts the per-stage times from zero (e.g. after warm-up steps).
     pub fn reset_stage_times(&mut self) {
         self.stage_times.reset();

@@ -212,6 +212,12 @@ impl BiCgStab {
         self.amg.setups()
     }
 
+    /// Rows and entries of each level of the smoothed-aggregation hierarchy kept for `a`
+    /// ([`AmgPreconditioner::shape`]).
+    pub fn hierarchy_shape(&self, a: &Csr) -> Option<Vec<(usize, usize)>> {
+        self.amg.shape(a)
+    }
+
     /// Sizes the Krylov vectors to `n` (allocates only when `n` exceeds the capacity).
     fn resize(&mut self, n: usize) {
         for w in [

@@ -65,6 +65,14 @@ impl AmgPreconditioner {
         self.setups
     }
 
+    /// Rows and stored entries of each level of our smoothed-aggregation hierarchy, finest
+    /// (`a`, the matrix of the solves) first; `None` while none is built or the Ruge–Stüben one
+    /// is in use. For reports (`isph bench`).
+    pub fn shape(&self, a: &Csr) -> Option<Vec<(usize, usize)>> {
+        (self.built == Some(Coarsening::SmoothedAggregation) && self.size == a.n_rows())
+            .then(|| self.aggregation.shape(a))
+    }
+
     /// Makes the `coarsening` hierarchy ready for a solve with `a`: rebuilt from `a` if there is
     /// none (or one of the other kind), if its size differs from `a`'s, or if it has served
     /// `rebuild_interval` solves (`≥ 1`).
