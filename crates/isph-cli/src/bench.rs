@@ -140,18 +140,19 @@ impl BenchReport {
 
     /// One JSON object on one line, for tracking.
     pub fn json(&self) -> String {
-        let stages = self
-            .stages
-            .iter()
-            .map(|(n, t)| format!("\"{n}\":{t:.6}"))
-            .collect::<Vec<_>>()
-            .join(",");
-        let levels = self
-            .amg_levels
-            .iter()
-            .map(|(rows, entries)| format!("[{rows},{entries}]"))
-            .collect::<Vec<_>>()
-            .join(",");
+        let comma_list = |items: Vec<String>| items.join(",");
+        let stages = comma_list(
+            self.stages
+                .iter()
+                .map(|(n, t)| format!("\"{n}\":{t:.6}"))
+                .collect(),
+        );
+        let levels = comma_list(
+            self.amg_levels
+                .iter()
+                .map(|(rows, entries)| format!("[{rows},{entries}]"))
+                .collect(),
+        );
         let memory = self
             .bytes_per_particle
             .map_or("null".to_string(), |b| format!("{b:.1}"));

@@ -141,20 +141,9 @@ pub fn par_rows_mut<A, B, C, F>(
     split(offsets, 0, n_rows, rows, f);
 }
 
-/// Serial exclusive prefix sum: `offsets[0] = 0`, `offsets[r + 1] = offsets[r] + counts[r]`.
-/// `offsets` is resized to `counts.len() + 1` (reusing its capacity).
-pub fn prefix_sum(counts: &[usize], offsets: &mut Vec<usize>) {
-    offsets.clear();
-    offsets.push(0);
-    let mut acc = 0;
-    for &c in counts {
-        acc += c;
-        offsets.push(acc);
-    }
-}
-
 /// Serial in-place running sum `v[r] ← v[0] + … + v[r]`: turns `[0, c_0, c_1, …]` into the
-/// offsets of rows of lengths `c_0, c_1, …` (as [`prefix_sum`], without a separate counts array).
+/// offsets of rows of lengths `c_0, c_1, …` (the CSR offsets of the neighbour list, the PPE
+/// matrix and the cell grid).
 pub fn accumulate(v: &mut [usize]) {
     let mut acc = 0;
     for x in v {

@@ -65,7 +65,10 @@ impl<const D: usize> CellGrid<D> {
         for &c in &self.cell_of {
             self.counts[c as usize] += 1;
         }
-        crate::math::prefix_sum(&self.counts, &mut self.cell_start);
+        self.cell_start.clear();
+        self.cell_start.push(0);
+        self.cell_start.extend_from_slice(&self.counts);
+        crate::math::accumulate(&mut self.cell_start);
         self.counts.copy_from_slice(&self.cell_start[..n_cells]);
         self.sorted.resize(positions.len(), 0);
         for (i, &c) in self.cell_of.iter().enumerate() {
