@@ -156,7 +156,7 @@ impl Case {
         case.assemble();
         let mut x = case.warm_start.clone();
         let outcome = match case.solver.solve(
-            &case.assembly.matrix,
+            &mut case.assembly.matrix,
             &case.assembly.rhs,
             &mut x,
             &case.sim.params.solver,
@@ -217,7 +217,7 @@ impl Case {
     fn solve(&mut self) -> usize {
         self.reals.copy_from_slice(&self.warm_start);
         let result = self.solver.solve(
-            &self.assembly.matrix,
+            &mut self.assembly.matrix,
             &self.assembly.rhs,
             &mut self.reals,
             &self.sim.params.solver,
@@ -436,7 +436,7 @@ fn stages(c: &mut Criterion) {
         // `prepare` after the first builds anew), which the step amortises over
         // `rebuild_interval` solves (theory.md §6.5).
         let mut amg = AmgPreconditioner::default();
-        let a = &case.assembly.matrix;
+        let a = &mut case.assembly.matrix;
         b.iter(|| {
             amg.prepare(a, 1, Coarsening::SmoothedAggregation)
                 .expect("AMG setup")

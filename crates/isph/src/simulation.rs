@@ -629,7 +629,7 @@ impl<const D: usize> Simulation<D> {
     fn solve_pressure(&mut self) -> Result<(SolveInfo, bool), StepError> {
         let s = &mut self.scratch;
         let result = s.solver.solve(
-            &s.assembly.matrix,
+            &mut s.assembly.matrix,
             &s.assembly.rhs,
             &mut self.particles.pressure,
             &self.params.solver,

@@ -17,6 +17,32 @@ use rayon::prelude::*;
 /// (Only the work split depends on it, never the result: each row is summed by one task.)
 const MIN_ROWS_PER_TASK: usize = 512;
 
+/// Partial sums of [`sparse_dot`].
+const LANES: usize = 4;
+
+/// `Σ_k vals[k] · x(cols[k])`, the product of one sparse row with a vector read through `x`.
+///
+/// Entry `k` goes to partial sum `k mod 4`, and the partials are added as `(s₀ + s₁) + (s₂ + s₃)`.
+/// One running sum would make every addition wait for the one before it (a chain of about 17
+/// dependent additions a PPE row, four cycles each); four independent chains let the processor
+/// overlap them. The order depends on the row alone, so the result is the same at any thread
+/// count.
+#[inline(always)]
+pub(crate) fn sparse_dot(cols: &[u32], vals: &[f64], x: impl Fn(usize) -> f64) -> f64 {
+    debug_assert_eq!(cols.len(), vals.len());
+    let mut s = [0.0; LANES];
+    let (mut c4, mut v4) = (cols.chunks_exact(LANES), vals.chunks_exact(LANES));
+    for (c, v) in (&mut c4).zip(&mut v4) {
+        for l in 0..LANES {
+            s[l] += v[l] * x(c[l] as usize);
+        }
+    }
+    for (l, (&c, &v)) in c4.remainder().iter().zip(v4.remainder()).enumerate() {
+        s[l] += v * x(c as usize);
+    }
+    (s[0] + s[1]) + (s[2] + s[3])
+}
+
 /// A sparse matrix in compressed-sparse-row form (see the [module documentation](self)).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Csr {
@@ -98,13 +124,11 @@ impl Csr {
             .sum()
     }
 
-    /// `Σ_k a_ik x_k` over the stored entries of row `i`, in storage order.
+    /// `Σ_k a_ik x_k` over the stored entries of row `i` ([`sparse_dot`]'s summation order).
     #[inline]
     pub(crate) fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
         let (cols, vals) = self.row(i);
-        cols.iter()
-            .zip(vals)
-            .fold(0.0, |acc, (&j, &a)| acc + a * x[j as usize])
+        sparse_dot(cols, vals, |j| x[j])
     }
 
     /// Matrix–vector product `y = A x`.

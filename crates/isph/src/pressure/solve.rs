@@ -269,11 +269,14 @@ impl BiCgStab {
     /// second breakdown (see the module documentation), [`SolveError::NonFinite`] when a NaN or
     /// infinity appears.
     ///
+    /// The AMG preconditioner reorders the entries within each of `a`'s rows for its smoother
+    /// ([`AmgPreconditioner::prepare`]); the matrix stays the same.
+    ///
     /// # Panics
     /// If `b` or `x` does not have `a.n_rows()` entries, or a column index is `≥ a.n_rows()`.
     pub fn solve(
         &mut self,
-        a: &Csr,
+        a: &mut Csr,
         b: &[f64],
         x: &mut [f64],
         params: &SolverParams,
@@ -336,6 +339,7 @@ impl BiCgStab {
                 true
             }
         };
+        let a = &*a;
 
         let mut r_hat_norm = r_norm;
         let mut restarted = false; // the one breakdown restart has been used
@@ -679,7 +683,7 @@ mod tests {
 
     /// BiCGSTAB iterations to 10⁻⁸ on [`poisson_2d`] (`m × m`) with a random right-hand side.
     fn iterations(m: usize, preconditioner: Preconditioner) -> usize {
-        let a = poisson_2d(m);
+        let mut a = poisson_2d(m);
         let n = a.n_rows();
         let b = random_vec(n, &mut Lcg(3));
         let mut x = vec![0.0; n];
@@ -688,7 +692,7 @@ mod tests {
             preconditioner,
             ..TIGHT
         };
-        let info = BiCgStab::new().solve(&a, &b, &mut x, &params).unwrap();
+        let info = BiCgStab::new().solve(&mut a, &b, &mut x, &params).unwrap();
         let d_res = {
             let mut r = vec![0.0; n];
             a.residual(&b, &x, &mut r);
@@ -723,7 +727,7 @@ mod tests {
     #[test]
     fn spd_poisson_matches_dense_solve() {
         let m = 14; // 196 unknowns
-        let a = poisson_2d(m);
+        let mut a = poisson_2d(m);
         let n = a.n_rows();
         let mut rng = Lcg(7);
         let b = random_vec(n, &mut rng);
@@ -731,7 +735,7 @@ mod tests {
         let exact = dense_solve(d.clone(), b.clone());
 
         let mut x = vec![0.0; n];
-        let info = BiCgStab::new().solve(&a, &b, &mut x, &TIGHT).unwrap();
+        let info = BiCgStab::new().solve(&mut a, &b, &mut x, &TIGHT).unwrap();
         assert!(info.iterations > 0 && info.iterations < 200, "{info:?}");
         assert!(info.residual <= TIGHT.rel_tol);
         // The reported residual is the true one: an independent dense recomputation agrees to
@@ -775,7 +779,7 @@ mod tests {
             rel_tol: 1e-12,
             ..TIGHT
         };
-        let info = BiCgStab::new().solve(&a, &b, &mut x, &params).unwrap();
+        let info = BiCgStab::new().solve(&mut a, &b, &mut x, &params).unwrap();
         let c = (std::f64::consts::PI / (n + 1) as f64).cos();
         let kappa = (1.0 + c) / (1.0 - c);
         let err: Vec<f64> = x.iter().zip(&exact).map(|(x, e)| x - e).collect();
@@ -789,7 +793,7 @@ mod tests {
     fn nonsymmetric_dominant_matches_dense_solve() {
         let n = 200;
         let mut rng = Lcg(2024);
-        let a = random_dominant(n, 6, &mut rng);
+        let mut a = random_dominant(n, 6, &mut rng);
         let d = to_dense(&a);
         assert!(
             (0..n).any(|i| (0..n).any(|j| d[i][j] != d[j][i])),
@@ -799,7 +803,7 @@ mod tests {
         let exact = dense_solve(d.clone(), b.clone());
 
         let mut x = vec![0.0; n];
-        let info = BiCgStab::new().solve(&a, &b, &mut x, &TIGHT).unwrap();
+        let info = BiCgStab::new().solve(&mut a, &b, &mut x, &TIGHT).unwrap();
         assert!(info.residual <= TIGHT.rel_tol);
         let res = dense_rel_residual(&d, &b, &x);
         assert!((res - info.residual).abs() <= 1e-13, "{res} vs {info:?}");
@@ -832,7 +836,7 @@ mod tests {
 
     #[test]
     fn warm_start_from_exact_solution_takes_no_iteration() {
-        let a = poisson_2d(10);
+        let mut a = poisson_2d(10);
         let n = a.n_rows();
         let mut rng = Lcg(3);
         let x_star = random_vec(n, &mut rng);
@@ -847,7 +851,7 @@ mod tests {
             preconditioner: Preconditioner::Jacobi,
         };
         let mut x = x_star.clone();
-        let info = BiCgStab::new().solve(&a, &b, &mut x, &params).unwrap();
+        let info = BiCgStab::new().solve(&mut a, &b, &mut x, &params).unwrap();
         assert_eq!(
             info,
             SolveInfo {
@@ -860,25 +864,25 @@ mod tests {
 
     #[test]
     fn warm_start_saves_iterations() {
-        let a = poisson_2d(14);
+        let mut a = poisson_2d(14);
         let n = a.n_rows();
         let b = random_vec(n, &mut Lcg(11));
         let mut solver = BiCgStab::new();
         let mut x = vec![0.0; n];
-        let cold = solver.solve(&a, &b, &mut x, &TIGHT).unwrap();
+        let cold = solver.solve(&mut a, &b, &mut x, &TIGHT).unwrap();
         // Perturb the right-hand side by 1e-6 relative: the previous answer is a close guess.
         let b2: Vec<f64> = b.iter().map(|v| v * (1.0 + 1e-6)).collect();
-        let warm = solver.solve(&a, &b2, &mut x, &TIGHT).unwrap();
+        let warm = solver.solve(&mut a, &b2, &mut x, &TIGHT).unwrap();
         assert!(warm.iterations < cold.iterations, "{warm:?} vs {cold:?}");
     }
 
     #[test]
     fn zero_rhs_gives_zero_solution() {
-        let a = poisson_2d(5);
+        let mut a = poisson_2d(5);
         let n = a.n_rows();
         let mut solver = BiCgStab::new();
         let mut x = vec![1.0; n];
-        let info = solver.solve(&a, &vec![0.0; n], &mut x, &TIGHT).unwrap();
+        let info = solver.solve(&mut a, &vec![0.0; n], &mut x, &TIGHT).unwrap();
         assert_eq!(info.iterations, 0);
         assert_eq!(info.residual, 0.0);
         assert!(x.iter().all(|&v| v == 0.0));
@@ -889,7 +893,9 @@ mod tests {
             ..TIGHT
         };
         let mut x = vec![1e-9; n];
-        let info = solver.solve(&a, &vec![0.0; n], &mut x, &params).unwrap();
+        let info = solver
+            .solve(&mut a, &vec![0.0; n], &mut x, &params)
+            .unwrap();
         assert_eq!(info.iterations, 0);
         assert!(info.residual > 0.0 && info.residual <= 1e-6);
         assert!(x.iter().all(|&v| v == 1e-9));
@@ -897,7 +903,7 @@ mod tests {
 
     #[test]
     fn too_few_iterations_is_not_converged() {
-        let a = poisson_2d(14);
+        let mut a = poisson_2d(14);
         let n = a.n_rows();
         let b = random_vec(n, &mut Lcg(5));
         let mut x = vec![0.0; n];
@@ -907,7 +913,9 @@ mod tests {
             max_iters: 3,
             preconditioner: Preconditioner::Jacobi,
         };
-        let err = BiCgStab::new().solve(&a, &b, &mut x, &params).unwrap_err();
+        let err = BiCgStab::new()
+            .solve(&mut a, &b, &mut x, &params)
+            .unwrap_err();
         match err {
             SolveError::NotConverged {
                 iterations,
@@ -945,7 +953,7 @@ mod tests {
         a.finish_row();
         let mut x = [0.0; 2];
         let err = BiCgStab::new()
-            .solve(&a, &[1.0, 0.0], &mut x, &TIGHT)
+            .solve(&mut a, &[1.0, 0.0], &mut x, &TIGHT)
             .unwrap_err();
         assert_eq!(
             err,
@@ -962,14 +970,14 @@ mod tests {
 
     #[test]
     fn non_finite_input_is_reported() {
-        let a = poisson_2d(4);
+        let mut a = poisson_2d(4);
         let n = a.n_rows();
         let mut solver = BiCgStab::new();
         let mut b = vec![1.0; n];
         b[3] = f64::NAN;
         let mut x = vec![0.0; n];
         assert_eq!(
-            solver.solve(&a, &b, &mut x, &TIGHT),
+            solver.solve(&mut a, &b, &mut x, &TIGHT),
             Err(SolveError::NonFinite { iterations: 0 })
         );
 
@@ -978,7 +986,7 @@ mod tests {
         let b = vec![1.0; n];
         let mut x = vec![1.0; n];
         assert!(matches!(
-            solver.solve(&a_nan, &b, &mut x, &TIGHT),
+            solver.solve(&mut a_nan, &b, &mut x, &TIGHT),
             Err(SolveError::NonFinite { .. })
         ));
         let msg = SolveError::NonFinite { iterations: 4 }.to_string();
@@ -1006,13 +1014,12 @@ mod tests {
 
     #[test]
     fn workspace_is_reused_without_reallocation() {
-        let a = poisson_2d(20);
-        let small = poisson_2d(12);
+        let mut a = poisson_2d(20);
+        let mut small = poisson_2d(12);
         let mut solver = BiCgStab::new();
-        let mut x = vec![0.0; a.n_rows()];
-        solver
-            .solve(&a, &vec![1.0; a.n_rows()], &mut x, &TIGHT)
-            .unwrap();
+        let (n, n_small) = (a.n_rows(), small.n_rows());
+        let mut x = vec![0.0; n];
+        solver.solve(&mut a, &vec![1.0; n], &mut x, &TIGHT).unwrap();
         let ptrs = |s: &BiCgStab| {
             [
                 s.r.as_ptr(),
@@ -1027,13 +1034,11 @@ mod tests {
         };
         let before = ptrs(&solver);
         // Same size, then a smaller one: no workspace vector moves.
-        let mut x = vec![0.0; a.n_rows()];
+        let mut x = vec![0.0; n];
+        solver.solve(&mut a, &vec![2.0; n], &mut x, &TIGHT).unwrap();
+        let mut xs = vec![0.0; n_small];
         solver
-            .solve(&a, &vec![2.0; a.n_rows()], &mut x, &TIGHT)
-            .unwrap();
-        let mut xs = vec![0.0; small.n_rows()];
-        solver
-            .solve(&small, &vec![1.0; small.n_rows()], &mut xs, &TIGHT)
+            .solve(&mut small, &vec![1.0; n_small], &mut xs, &TIGHT)
             .unwrap();
         assert_eq!(before, ptrs(&solver));
     }
@@ -1058,7 +1063,9 @@ mod tests {
                 .unwrap()
                 .install(|| {
                     let mut x = vec![0.0; b.len()];
-                    let info = BiCgStab::new().solve(a, &b, &mut x, &params).unwrap();
+                    let info = BiCgStab::new()
+                        .solve(&mut a.clone(), &b, &mut x, &params)
+                        .unwrap();
                     let bits: Vec<u64> = x.iter().map(|v| v.to_bits()).collect();
                     (info.iterations, info.residual.to_bits(), bits)
                 })

@@ -22,7 +22,7 @@
 use super::aggregation::Aggregation;
 use super::dense::DenseLu;
 use super::galerkin::{galerkin, GalerkinScratch, Transpose};
-use super::smoother::{sweep, Sweep};
+use super::smoother::{sweep, Blocks, Sweep};
 use crate::math::dot;
 use crate::pressure::csr::Csr;
 use rayon::prelude::*;
@@ -43,6 +43,9 @@ pub const COARSE_SWEEPS: usize = 10;
 struct Level {
     a: Csr,
     inv_diag: Vec<f64>,
+    /// The smoother's row blocks of the level's operator (level 0: of the caller's matrix, taken
+    /// anew for every solve).
+    blocks: Blocks,
     /// `P_k` (rows of this level × rows of the next), `R_k = P_kᵀ`.
     p: Csr,
     r: Transpose,
@@ -55,21 +58,22 @@ struct Level {
 }
 
 impl Level {
-    /// Sizes the residual and smoother vectors for the operator `a` and fills `inv_diag` from
-    /// it (level 0).
-    fn fit(&mut self, a: &Csr) {
+    /// Sizes the residual and smoother vectors for the operator `a`, arranges `a`'s rows for
+    /// the smoother and fills `inv_diag` from it (level 0).
+    fn fit(&mut self, a: &mut Csr) {
         let n = a.n_rows();
         for v in [&mut self.res, &mut self.old, &mut self.inv_diag] {
             v.clear();
             v.resize(n, 0.0);
         }
+        self.blocks.arrange(a);
         fill_inv_diag(a, &mut self.inv_diag);
     }
 
     /// [`Level::fit`] for the level's own operator, with its correction and right-hand side.
     fn fit_own(&mut self) {
-        let a = std::mem::take(&mut self.a);
-        self.fit(&a);
+        let mut a = std::mem::take(&mut self.a);
+        self.fit(&mut a);
         for v in [&mut self.x, &mut self.b] {
             v.clear();
             v.resize(a.n_rows(), 0.0);
@@ -145,8 +149,9 @@ pub struct SmoothedAggregation {
 }
 
 impl SmoothedAggregation {
-    /// Builds the hierarchy of `a` (square).
-    pub fn setup(&mut self, a: &Csr) {
+    /// Builds the hierarchy of `a` (square), whose rows it arranges for the smoother
+    /// ([`Blocks::arrange`]: the same matrix, each row's entries in another order).
+    pub fn setup(&mut self, a: &mut Csr) {
         if self.levels.is_empty() {
             self.levels.push(Level::default());
         }
@@ -174,6 +179,7 @@ impl SmoothedAggregation {
                 old,
                 ..
             } = &mut fine[k];
+            let a = &*a;
             let op = if k == 0 { a } else { &*level_a };
             self.aggregation.build(op, inv_diag);
             let m = self.aggregation.count;
@@ -190,17 +196,19 @@ impl SmoothedAggregation {
             k += 1;
         }
         self.depth = k + 1;
-        let op = if k == 0 { a } else { &self.levels[k].a };
+        let op = if k == 0 { &*a } else { &self.levels[k].a };
         self.coarse_dense = op.n_rows() <= MAX_DENSE;
         if self.coarse_dense {
             self.coarse.factor(op);
         }
     }
 
-    /// Takes the diagonal of `a`, the matrix of the coming solves (same size as the one of the
-    /// setup), for the finest level's smoother.
-    pub fn refresh(&mut self, a: &Csr) {
-        fill_inv_diag(a, &mut self.levels[0].inv_diag);
+    /// Takes `a`, the matrix of the coming solves (same size as the one of the setup), as the
+    /// finest level: arranges its rows for the smoother and takes its diagonal.
+    pub fn refresh(&mut self, a: &mut Csr) {
+        let level = &mut self.levels[0];
+        level.blocks.arrange(a);
+        fill_inv_diag(a, &mut level.inv_diag);
     }
 
     /// Levels in use and the rows and stored entries of each (the finest level's entries are
@@ -226,6 +234,7 @@ impl SmoothedAggregation {
             let Level {
                 a: level_a,
                 inv_diag,
+                blocks,
                 p,
                 r: restrict,
                 x,
@@ -239,7 +248,7 @@ impl SmoothedAggregation {
                 (&*level_a, b, x)
             };
             x.par_iter_mut().with_min_len(512).for_each(|v| *v = 0.0);
-            sweep(op, inv_diag, b, x, old, Sweep::Forward);
+            sweep(op, blocks, inv_diag, b, x, old, Sweep::Forward);
             op.residual(b, x, res);
             restrict.mul_vec(p, res, &mut coarse[0].b);
         }
@@ -249,6 +258,7 @@ impl SmoothedAggregation {
             let Level {
                 a: level_a,
                 inv_diag,
+                blocks,
                 p,
                 x,
                 b,
@@ -261,7 +271,7 @@ impl SmoothedAggregation {
                 (&*level_a, b, x)
             };
             p.mul_add_vec(&coarse[0].x, x);
-            sweep(op, inv_diag, b, x, old, Sweep::Backward);
+            sweep(op, blocks, inv_diag, b, x, old, Sweep::Backward);
         }
     }
 
@@ -271,6 +281,7 @@ impl SmoothedAggregation {
         let Level {
             a: level_a,
             inv_diag,
+            blocks,
             x,
             b,
             old,
@@ -284,8 +295,8 @@ impl SmoothedAggregation {
         }
         x.fill(0.0);
         for _ in 0..COARSE_SWEEPS {
-            sweep(op, inv_diag, b, x, old, Sweep::Forward);
-            sweep(op, inv_diag, b, x, old, Sweep::Backward);
+            sweep(op, blocks, inv_diag, b, x, old, Sweep::Forward);
+            sweep(op, blocks, inv_diag, b, x, old, Sweep::Backward);
         }
     }
 }
@@ -321,9 +332,9 @@ mod tests {
 
     #[test]
     fn a_small_system_is_solved_exactly_on_one_level() {
-        let a = poisson(12); // 144 rows ≤ COARSE_SIZE
+        let mut a = poisson(12); // 144 rows ≤ COARSE_SIZE
         let mut amg = SmoothedAggregation::default();
-        amg.setup(&a);
+        amg.setup(&mut a);
         assert_eq!(amg.shape(&a).len(), 1);
         let r: Vec<f64> = (0..144).map(|i| (i as f64 * 0.37).sin()).collect();
         let mut z = vec![0.0; 144];
@@ -336,9 +347,9 @@ mod tests {
     #[test]
     fn levels_shrink_to_the_coarse_size_and_one_cycle_reduces_the_error() {
         let m = 80;
-        let a = poisson(m);
+        let mut a = poisson(m);
         let mut amg = SmoothedAggregation::default();
-        amg.setup(&a);
+        amg.setup(&mut a);
         let shape = amg.shape(&a);
         assert!(shape.len() >= 2, "{shape:?}");
         for pair in shape.windows(2) {

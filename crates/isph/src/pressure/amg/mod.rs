@@ -75,13 +75,14 @@ impl AmgPreconditioner {
 
     /// Makes the `coarsening` hierarchy ready for a solve with `a`: rebuilt from `a` if there is
     /// none (or one of the other kind), if its size differs from `a`'s, or if it has served
-    /// `rebuild_interval` solves (`≥ 1`).
+    /// `rebuild_interval` solves (`≥ 1`). Our smoothed aggregation reorders the entries within
+    /// each of `a`'s rows for its smoother (the matrix stays the same; [`smoother::Blocks`]).
     ///
     /// # Errors
     /// The setup's message when it fails (only the Ruge–Stüben crate reports failures).
     pub fn prepare(
         &mut self,
-        a: &Csr,
+        a: &mut Csr,
         rebuild_interval: usize,
         coarsening: Coarsening,
     ) -> Result<(), String> {

@@ -1,17 +1,19 @@
 //! The multigrid smoother: one Gauss–Seidel sweep, parallel over fixed blocks of rows.
 //!
-//! Each level's rows are split into [`BLOCKS`] blocks of consecutive rows ([`block_size`]).
+//! Each level's rows are split into at most [`BLOCKS`] blocks of consecutive rows of about equal
+//! stored entries ([`Blocks`]).
 //! Within a block the sweep is Gauss–Seidel,
 //! `x_i ← x_i + (b_i − Σ_j a_ij x_j) / a_ii` in row order (reverse order for the backward sweep),
 //! reading the block's own, already updated entries; entries of other blocks are read as they
 //! were before the sweep (Jacobi between blocks). This is the "hybrid" Gauss–Seidel of parallel
 //! AMG codes (Baker, Falgout, Kolev & Yang 2011, *SIAM J. Sci. Comput.* 33:2864–2887,
-//! doi:10.1137/100798806). The blocks are fixed by the row count, not by the threads, so the
+//! doi:10.1137/100798806). The blocks are fixed by the matrix, not by the threads, so the
 //! result is bit-identical at any thread count. The price is convergence: the PPE rows couple
 //! about 20 neighbours, and the rows near a block's edge see old values (see [`BLOCKS`]).
 //! Repeated entries of a row add up, so the assembly's matrix is smoothed as it is.
 
-use crate::pressure::csr::Csr;
+use crate::math::par_rows_mut;
+use crate::pressure::csr::{sparse_dot, Csr};
 use rayon::prelude::*;
 
 /// Blocks per level of the hybrid sweep. More blocks let more threads work and cost iterations:
@@ -26,10 +28,11 @@ pub const BLOCKS: usize = 4;
 /// Fewest rows in a block (smaller levels have fewer blocks).
 pub const MIN_BLOCK: usize = 256;
 
-/// Rows per block for a level of `n` rows: `n` split into [`BLOCKS`], at least [`MIN_BLOCK`].
-pub fn block_size(n: usize) -> usize {
-    n.div_ceil(BLOCKS).max(MIN_BLOCK)
-}
+/// A level with fewer stored entries than this is swept block after block on the calling
+/// thread: waking a second thread costs more than the few tens of microseconds such a sweep
+/// takes. The result is the same either way (the blocks, not the threads, fix it).
+pub const PARALLEL_ENTRIES: usize = 100_000;
+
 /// Direction of a sweep.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Sweep {
@@ -40,40 +43,147 @@ pub enum Sweep {
     Backward,
 }
 
-/// One hybrid Gauss–Seidel sweep on `A x = b` (module documentation); `inv_diag[i] = 1 / a_ii`
-/// (`0` skips the row), `old` is scratch of `x`'s length. Allocates nothing.
-pub fn sweep(a: &Csr, inv_diag: &[f64], b: &[f64], x: &mut [f64], old: &mut [f64], dir: Sweep) {
-    let block = block_size(x.len());
-    old.par_chunks_mut(block)
-        .zip(x.par_chunks(block))
-        .for_each(|(o, v)| o.copy_from_slice(v));
+/// The blocks of one level's rows, and each row's entries inside its own block.
+///
+/// A level of `n` rows has `min(BLOCKS, ⌈n / MIN_BLOCK⌉)` blocks of consecutive rows, cut where
+/// the stored entries reach equal shares of the total, so that each block is about the same
+/// work (cutting by rows left the first block, which holds the cheap dummy and wall rows, with a
+/// third of the others' entries: a quarter of the rows but 10 % of the work at Δx = 0.01 m).
+/// [`Blocks::arrange`] also reorders every row of the matrix in place so that the entries whose
+/// column lies in the row's block come first (`inner[i]` of them). The sweep then reads the
+/// block's own, updated values and the other blocks' old values in two loops without a test
+/// per entry. Reordering a row leaves the matrix the same; only the order of its sums changes.
+#[derive(Debug, Default)]
+pub struct Blocks {
+    /// First row of each block, then the row count (`count + 1` entries used).
+    start: [usize; BLOCKS + 1],
+    /// Blocks in use.
+    count: usize,
+    /// Stored entries of the matrix when it was arranged (whether to sweep in parallel).
+    nnz: usize,
+    /// Leading entries of each row whose column lies in the row's block.
+    inner: Vec<u32>,
+}
+
+impl Blocks {
+    /// Cuts `a`'s rows into blocks and arranges each row, its own block's entries first (type
+    /// documentation). Allocates only when `a` has more rows than any matrix before.
+    pub fn arrange(&mut self, a: &mut Csr) {
+        let n = a.n_rows();
+        let nnz = a.nnz();
+        self.count = n.div_ceil(MIN_BLOCK).clamp(1, BLOCKS);
+        self.nnz = nnz;
+        self.start = [n; BLOCKS + 1];
+        self.start[0] = 0;
+        for k in 1..self.count {
+            let share = nnz * k / self.count;
+            let cut = a.row_ptr[..=n].partition_point(|&p| p < share);
+            self.start[k] = cut.clamp(self.start[k - 1], n);
+        }
+        self.inner.clear();
+        self.inner.resize(n, 0);
+        let start = &self.start[..=self.count];
+        let Csr { row_ptr, col, val } = a;
+        par_rows_mut(
+            &row_ptr[..],
+            col,
+            val,
+            &mut self.inner,
+            &|i, cols, vals, inner| {
+                let block = start.partition_point(|&s| s <= i) - 1;
+                let (lo, hi) = (start[block] as u32, start[block + 1] as u32);
+                let mut k = 0;
+                for e in 0..cols.len() {
+                    if (lo..hi).contains(&cols[e]) {
+                        cols.swap(k, e);
+                        vals.swap(k, e);
+                        k += 1;
+                    }
+                }
+                *inner = k as u32;
+            },
+        );
+    }
+
+    /// Rows of each block in use, in order.
+    fn ranges(&self) -> impl Iterator<Item = std::ops::Range<usize>> + '_ {
+        self.start[..=self.count].windows(2).map(|w| w[0]..w[1])
+    }
+}
+
+/// One hybrid Gauss–Seidel sweep on `A x = b` (module documentation) with `a` arranged by
+/// `blocks` ([`Blocks::arrange`]); `inv_diag[i] = 1 / a_ii` (`0` skips the row), `old` is
+/// scratch of `x`'s length. Allocates nothing.
+pub fn sweep(
+    a: &Csr,
+    blocks: &Blocks,
+    inv_diag: &[f64],
+    b: &[f64],
+    x: &mut [f64],
+    old: &mut [f64],
+    dir: Sweep,
+) {
+    debug_assert_eq!(blocks.inner.len(), a.n_rows());
+    let parallel = blocks.nnz >= PARALLEL_ENTRIES;
+    if parallel {
+        old.par_iter_mut()
+            .with_min_len(4096)
+            .zip(x.par_iter())
+            .for_each(|(o, &v)| *o = v);
+    } else {
+        old.copy_from_slice(x);
+    }
     let old = &*old;
-    x.par_chunks_mut(block).enumerate().for_each(|(index, xs)| {
-        let lo = index * block;
+    let relax_block = |lo: usize, xs: &mut [f64]| {
         let hi = lo + xs.len();
         let mut relax = |i: usize| {
             let (cols, vals) = a.row(i);
-            let mut s = 0.0;
-            for (&j, &v) in cols.iter().zip(vals) {
-                let j = j as usize;
-                s += v * if (lo..hi).contains(&j) {
-                    xs[j - lo]
-                } else {
-                    old[j]
-                };
-            }
-            xs[i - lo] += (b[i] - s) * inv_diag[i];
+            let k = blocks.inner[i] as usize;
+            let own = sparse_dot(&cols[..k], &vals[..k], |j| xs[j - lo]);
+            let others = sparse_dot(&cols[k..], &vals[k..], |j| old[j]);
+            xs[i - lo] += (b[i] - (own + others)) * inv_diag[i];
         };
         match dir {
             Sweep::Forward => (lo..hi).for_each(&mut relax),
             Sweep::Backward => (lo..hi).rev().for_each(&mut relax),
         }
-    });
+    };
+    // The blocks as disjoint slices of x, each with its first row.
+    let mut parts: [(usize, &mut [f64]); BLOCKS] = Default::default();
+    let mut rest = x;
+    for (part, rows) in parts.iter_mut().zip(blocks.ranges()) {
+        let (head, tail) = std::mem::take(&mut rest).split_at_mut(rows.len());
+        *part = (rows.start, head);
+        rest = tail;
+    }
+    let parts = &mut parts[..blocks.count];
+    if parallel {
+        parts
+            .par_iter_mut()
+            .for_each(|(lo, xs)| relax_block(*lo, xs));
+    } else {
+        parts.iter_mut().for_each(|(lo, xs)| relax_block(*lo, xs));
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::pressure::csr::tests::to_dense;
+
+    /// The 1D Laplacian `[-1, 2, -1]` on `n` rows, each row's entries in column order.
+    fn laplacian_1d(n: usize) -> Csr {
+        let mut a = Csr::new();
+        a.clear();
+        for i in 0..n {
+            for j in i.saturating_sub(1)..(i + 2).min(n) {
+                a.col.push(j as u32);
+                a.val.push(if i == j { 2.0 } else { -1.0 });
+            }
+            a.finish_row();
+        }
+        a
+    }
 
     #[test]
     fn within_one_block_the_sweep_is_serial_gauss_seidel() {
@@ -89,16 +199,25 @@ mod tests {
             a.val.extend(vals);
             a.finish_row();
         }
+        let mut blocks = Blocks::default();
+        blocks.arrange(&mut a);
+        assert_eq!(
+            blocks
+                .ranges()
+                .map(|r| (r.start, r.end))
+                .collect::<Vec<_>>(),
+            [(0, 3)]
+        );
         let inv = [0.25, 0.25, 0.25];
         let b = [1.0, 2.0, 3.0];
         let mut x = vec![0.0; 3];
         let mut old = vec![0.0; 3];
-        sweep(&a, &inv, &b, &mut x, &mut old, Sweep::Forward);
+        sweep(&a, &blocks, &inv, &b, &mut x, &mut old, Sweep::Forward);
         let x0 = 0.25;
         let x1 = (2.0 + x0) / 4.0;
         let x2 = (3.0 + x1) / 4.0;
         assert_eq!(x, vec![x0, x1, x2]);
-        sweep(&a, &inv, &b, &mut x, &mut old, Sweep::Backward);
+        sweep(&a, &blocks, &inv, &b, &mut x, &mut old, Sweep::Backward);
         let y2 = (3.0 + x1) / 4.0;
         let y1 = (2.0 + x0 + y2) / 4.0;
         let y0 = (1.0 + y1) / 4.0;
@@ -109,24 +228,104 @@ mod tests {
     fn blocks_are_coupled_by_the_values_before_the_sweep() {
         // The 1D Laplacian over two blocks: row B reads x_{B-1} from before the sweep.
         let n = 2 * MIN_BLOCK;
-        let big = block_size(n);
-        assert_eq!(big, MIN_BLOCK);
-        let mut a = Csr::new();
-        a.clear();
-        for i in 0..n {
-            for j in i.saturating_sub(1)..(i + 2).min(n) {
-                a.col.push(j as u32);
-                a.val.push(if i == j { 2.0 } else { -1.0 });
-            }
-            a.finish_row();
-        }
+        let mut a = laplacian_1d(n);
+        let mut blocks = Blocks::default();
+        blocks.arrange(&mut a);
+        let big = MIN_BLOCK;
+        assert_eq!(
+            blocks
+                .ranges()
+                .map(|r| (r.start, r.end))
+                .collect::<Vec<_>>(),
+            [(0, big), (big, n)]
+        );
         let inv = vec![0.5; n];
         let b = vec![1.0; n];
         let mut x = vec![0.0; n];
         let mut old = vec![0.0; n];
-        sweep(&a, &inv, &b, &mut x, &mut old, Sweep::Forward);
+        sweep(&a, &blocks, &inv, &b, &mut x, &mut old, Sweep::Forward);
         assert_eq!(x[big], 0.5, "first row of block 2 sees zeros of block 1");
         assert_eq!(x[big + 1], (1.0 + 0.5) / 2.0);
         assert!(x[big - 1] > 0.9, "block 1 is serial Gauss–Seidel");
+    }
+
+    #[test]
+    fn blocks_hold_equal_entries_and_rows_start_with_their_own_block() {
+        // A first quarter of one-entry rows (as the PPE's dummy rows are), then 9-entry rows
+        // spread over the whole matrix: cut by rows, the first block would hold a tenth of
+        // the entries of each other block.
+        let n = 4000;
+        let mut a = Csr::new();
+        a.clear();
+        for i in 0..n {
+            if i < n / 4 {
+                a.col.push(i as u32);
+                a.val.push(1.0);
+            } else {
+                for k in 0..9 {
+                    a.col.push(((i + 449 * k) % n) as u32);
+                    a.val.push(if k == 0 { 8.0 } else { -1.0 });
+                }
+            }
+            a.finish_row();
+        }
+        let dense = to_dense(&a, n);
+        let mut blocks = Blocks::default();
+        blocks.arrange(&mut a);
+        let ranges: Vec<_> = blocks.ranges().collect();
+        assert_eq!(ranges.len(), BLOCKS);
+        let entries: Vec<usize> = ranges
+            .iter()
+            .map(|r| a.row_ptr[r.end] - a.row_ptr[r.start])
+            .collect();
+        // Each cut falls at the first row boundary at or past its share, so each block is
+        // within one row (9 entries) of a quarter of the entries.
+        let share = a.nnz() / BLOCKS;
+        assert!(
+            entries.iter().all(|&e| e.abs_diff(share) <= 9),
+            "entries per block {entries:?}, a quarter {share}"
+        );
+        assert_eq!(to_dense(&a, n), dense, "arranging keeps the matrix");
+        for (b, rows) in ranges.iter().enumerate() {
+            for i in rows.clone() {
+                let (cols, _) = a.row(i);
+                let k = blocks.inner[i] as usize;
+                let own = |&j: &u32| rows.contains(&(j as usize));
+                assert!(cols[..k].iter().all(own), "block {b}, row {i}");
+                assert!(!cols[k..].iter().any(own), "block {b}, row {i}");
+            }
+        }
+        // Arranging an arranged matrix changes nothing.
+        let arranged = a.clone();
+        blocks.arrange(&mut a);
+        assert_eq!(a, arranged);
+    }
+
+    #[test]
+    fn large_levels_sweep_the_same_bits_at_any_thread_count() {
+        let n = PARALLEL_ENTRIES / 2;
+        let mut a = laplacian_1d(n);
+        let mut blocks = Blocks::default();
+        blocks.arrange(&mut a);
+        assert!(blocks.nnz >= PARALLEL_ENTRIES, "the parallel path runs");
+        let inv = vec![0.5; n];
+        let b: Vec<f64> = (0..n)
+            .map(|i| ((i * 7919) % 1000) as f64 / 1000.0)
+            .collect();
+        let run = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| {
+                    let (mut x, mut old) = (vec![0.0; n], vec![0.0; n]);
+                    sweep(&a, &blocks, &inv, &b, &mut x, &mut old, Sweep::Forward);
+                    sweep(&a, &blocks, &inv, &b, &mut x, &mut old, Sweep::Backward);
+                    x
+                })
+        };
+        let one = run(1);
+        assert_eq!(one, run(2));
+        assert_eq!(one, run(3));
     }
 }
