@@ -20,25 +20,31 @@ const MIN_ROWS_PER_TASK: usize = 512;
 /// Partial sums of [`sparse_dot`].
 const LANES: usize = 4;
 
-/// `Σ_k vals[k] · x(cols[k])`, the product of one sparse row with a vector read through `x`.
+/// `Σ_k term(index[k], value[k])`: one sparse row times a vector, the row given as two parallel
+/// slices (columns and values, or columns and positions of the values) and `term` forming each
+/// product.
 ///
 /// Entry `k` goes to partial sum `k mod 4`, and the partials are added as `(s₀ + s₁) + (s₂ + s₃)`.
 /// One running sum would make every addition wait for the one before it (a chain of about 17
-/// dependent additions a PPE row, four cycles each); four independent chains let the processor
-/// overlap them. The order depends on the row alone, so the result is the same at any thread
-/// count.
+/// dependent additions a PPE row, 30 a restriction row, four cycles each); four independent
+/// chains let the processor overlap them (the residual took 23 % less time at Δx = 0.01 m). The
+/// order depends on the row alone, so the result is the same at any thread count.
 #[inline(always)]
-pub(crate) fn sparse_dot(cols: &[u32], vals: &[f64], x: impl Fn(usize) -> f64) -> f64 {
-    debug_assert_eq!(cols.len(), vals.len());
+pub(crate) fn sparse_dot<I: Copy, V: Copy>(
+    index: &[I],
+    value: &[V],
+    term: impl Fn(I, V) -> f64,
+) -> f64 {
+    debug_assert_eq!(index.len(), value.len());
     let mut s = [0.0; LANES];
-    let (mut c4, mut v4) = (cols.chunks_exact(LANES), vals.chunks_exact(LANES));
-    for (c, v) in (&mut c4).zip(&mut v4) {
+    let (mut i4, mut v4) = (index.chunks_exact(LANES), value.chunks_exact(LANES));
+    for (i, v) in (&mut i4).zip(&mut v4) {
         for l in 0..LANES {
-            s[l] += v[l] * x(c[l] as usize);
+            s[l] += term(i[l], v[l]);
         }
     }
-    for (l, (&c, &v)) in c4.remainder().iter().zip(v4.remainder()).enumerate() {
-        s[l] += v * x(c as usize);
+    for (l, (&i, &v)) in i4.remainder().iter().zip(v4.remainder()).enumerate() {
+        s[l] += term(i, v);
     }
     (s[0] + s[1]) + (s[2] + s[3])
 }
@@ -128,7 +134,7 @@ impl Csr {
     #[inline]
     pub(crate) fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
         let (cols, vals) = self.row(i);
-        sparse_dot(cols, vals, |j| x[j])
+        sparse_dot(cols, vals, |j, a| a * x[j as usize])
     }
 
     /// Matrix–vector product `y = A x`.

@@ -6,7 +6,7 @@
 //! (no allocation once the hierarchy's shape has settled); the sparse crates we measured
 //! (`../shared/docs/dependencies.md`) allocate their results.
 
-use crate::pressure::csr::Csr;
+use crate::pressure::csr::{sparse_dot, Csr};
 use rayon::prelude::*;
 
 /// The restriction `R = Pᵀ`, kept as positions in `P`: row `J` lists the entries of column `J`
@@ -63,8 +63,8 @@ impl Transpose {
             .map(|(&i, &k)| (i as usize, p.val[k as usize]))
     }
 
-    /// `y = R x = Pᵀ x`, parallel over the rows of `y`, each summed serially in storage order
-    /// (bit-identical at any thread count). Allocates nothing.
+    /// `y = R x = Pᵀ x`, parallel over the rows of `y`, each summed by one task in the order of
+    /// [`sparse_dot`] (bit-identical at any thread count). Allocates nothing.
     pub fn mul_vec(&self, p: &Csr, x: &[f64], y: &mut [f64]) {
         assert_eq!(
             y.len(),
@@ -75,7 +75,10 @@ impl Transpose {
             .with_min_len(512)
             .enumerate()
             .for_each(|(big_j, y)| {
-                *y = self.row(p, big_j).fold(0.0, |acc, (i, v)| acc + v * x[i]);
+                let r = self.row_ptr[big_j]..self.row_ptr[big_j + 1];
+                *y = sparse_dot(&self.col[r.clone()], &self.at[r], |i, k| {
+                    p.val[k as usize] * x[i as usize]
+                });
             });
     }
 }

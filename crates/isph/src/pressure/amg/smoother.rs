@@ -29,9 +29,11 @@ pub const BLOCKS: usize = 4;
 pub const MIN_BLOCK: usize = 256;
 
 /// A level with fewer stored entries than this is swept block after block on the calling
-/// thread: waking a second thread costs more than the few tens of microseconds such a sweep
-/// takes. The result is the same either way (the blocks, not the threads, fix it).
-pub const PARALLEL_ENTRIES: usize = 100_000;
+/// thread: waking a second thread costs more than the few microseconds such a sweep takes. The
+/// result is the same either way (the blocks, not the threads, fix it). At Δx = 0.01 m (first
+/// 40 steps, 2 threads, three alternated runs) the second level's sweeps (50–74 k entries) took
+/// 0.13–0.15 s in parallel against 0.17–0.19 s on one thread with a bound of 10⁵.
+pub const PARALLEL_ENTRIES: usize = 20_000;
 
 /// Direction of a sweep.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -139,8 +141,8 @@ pub fn sweep(
         let mut relax = |i: usize| {
             let (cols, vals) = a.row(i);
             let k = blocks.inner[i] as usize;
-            let own = sparse_dot(&cols[..k], &vals[..k], |j| xs[j - lo]);
-            let others = sparse_dot(&cols[k..], &vals[k..], |j| old[j]);
+            let own = sparse_dot(&cols[..k], &vals[..k], |j, a| a * xs[j as usize - lo]);
+            let others = sparse_dot(&cols[k..], &vals[k..], |j, a| a * old[j as usize]);
             xs[i - lo] += (b[i] - (own + others)) * inv_diag[i];
         };
         match dir {
