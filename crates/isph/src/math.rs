@@ -227,6 +227,16 @@ pub fn min_symmetric_eigenvalue<const D: usize>(m: &Matrix<D>) -> Real {
 
 #[cfg(test)]
 pub(crate) mod testing {
+    /// `f()` run on a fresh rayon pool of `threads` threads (for the tests that results do not
+    /// depend on the thread count).
+    pub(crate) fn in_pool<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("rayon pool")
+            .install(f)
+    }
+
     /// Small deterministic generator (Knuth's MMIX LCG); top 53 bits give a uniform in [0, 1).
     pub(crate) struct Lcg(pub(crate) u64);
 
@@ -287,16 +297,8 @@ mod tests {
         let a: Vec<Real> = (0..100_003)
             .map(|k| ((k * 7919) % 1000) as Real * 1e-3 + 0.1)
             .collect();
-        let one = rayon::ThreadPoolBuilder::new()
-            .num_threads(1)
-            .build()
-            .unwrap();
-        let two = rayon::ThreadPoolBuilder::new()
-            .num_threads(2)
-            .build()
-            .unwrap();
-        let d1 = one.install(|| dot(&a, &a));
-        let d2 = two.install(|| dot(&a, &a));
+        let d1 = testing::in_pool(1, || dot(&a, &a));
+        let d2 = testing::in_pool(2, || dot(&a, &a));
         assert_eq!(d1.to_bits(), d2.to_bits());
         let serial: Real = a.iter().map(|x| x * x).sum();
         assert!((d1 - serial).abs() < 1e-9 * serial);

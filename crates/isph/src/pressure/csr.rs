@@ -316,15 +316,11 @@ pub(crate) mod tests {
         let a = random_csr(n, 20, &mut rng);
         let x: Vec<f64> = (0..n).map(|_| rng.uniform() - 0.5).collect();
         let run = |threads: usize| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap()
-                .install(|| {
-                    let mut y = vec![0.0; n];
-                    a.mul_vec(&x, &mut y);
-                    y.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
-                })
+            crate::math::testing::in_pool(threads, || {
+                let mut y = vec![0.0; n];
+                a.mul_vec(&x, &mut y);
+                y.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+            })
         };
         let one = run(1);
         assert_eq!(one, run(2));

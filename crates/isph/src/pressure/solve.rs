@@ -1057,18 +1057,14 @@ mod tests {
             preconditioner: Preconditioner::Jacobi,
         };
         let run = |a: &Csr, threads: usize| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap()
-                .install(|| {
-                    let mut x = vec![0.0; b.len()];
-                    let info = BiCgStab::new()
-                        .solve(&mut a.clone(), &b, &mut x, &params)
-                        .unwrap();
-                    let bits: Vec<u64> = x.iter().map(|v| v.to_bits()).collect();
-                    (info.iterations, info.residual.to_bits(), bits)
-                })
+            crate::math::testing::in_pool(threads, || {
+                let mut x = vec![0.0; b.len()];
+                let info = BiCgStab::new()
+                    .solve(&mut a.clone(), &b, &mut x, &params)
+                    .unwrap();
+                let bits: Vec<u64> = x.iter().map(|v| v.to_bits()).collect();
+                (info.iterations, info.residual.to_bits(), bits)
+            })
         };
         for a in [&spd, &nonsym] {
             let one = run(a, 1);

@@ -315,16 +315,12 @@ mod tests {
             .map(|i| ((i * 7919) % 1000) as f64 / 1000.0)
             .collect();
         let run = |threads: usize| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap()
-                .install(|| {
-                    let (mut x, mut old) = (vec![0.0; n], vec![0.0; n]);
-                    sweep(&a, &blocks, &inv, &b, &mut x, &mut old, Sweep::Forward);
-                    sweep(&a, &blocks, &inv, &b, &mut x, &mut old, Sweep::Backward);
-                    x
-                })
+            crate::math::testing::in_pool(threads, || {
+                let (mut x, mut old) = (vec![0.0; n], vec![0.0; n]);
+                sweep(&a, &blocks, &inv, &b, &mut x, &mut old, Sweep::Forward);
+                sweep(&a, &blocks, &inv, &b, &mut x, &mut old, Sweep::Backward);
+                x
+            })
         };
         let one = run(1);
         assert_eq!(one, run(2));
