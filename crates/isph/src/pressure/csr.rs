@@ -140,7 +140,8 @@ impl Csr {
     /// Matrix–vector product `y = A x`.
     ///
     /// Parallel over the rows of `y`; every `y_i` is written by the one task that owns it and is
-    /// summed serially in storage order, so the result is bit-identical at any thread count.
+    /// summed by that task in [`sparse_dot`]'s order, so the result is bit-identical at any thread
+    /// count.
     /// Allocates nothing.
     ///
     /// # Panics

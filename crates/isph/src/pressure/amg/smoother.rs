@@ -61,8 +61,6 @@ pub struct Blocks {
     start: [usize; BLOCKS + 1],
     /// Blocks in use.
     count: usize,
-    /// Stored entries of the matrix when it was arranged (whether to sweep in parallel).
-    nnz: usize,
     /// Leading entries of each row whose column lies in the row's block.
     inner: Vec<u32>,
 }
@@ -74,7 +72,6 @@ impl Blocks {
         let n = a.n_rows();
         let nnz = a.nnz();
         self.count = n.div_ceil(MIN_BLOCK).clamp(1, BLOCKS);
-        self.nnz = nnz;
         self.start = [n; BLOCKS + 1];
         self.start[0] = 0;
         for k in 1..self.count {
@@ -126,7 +123,7 @@ pub fn sweep(
     dir: Sweep,
 ) {
     debug_assert_eq!(blocks.inner.len(), a.n_rows());
-    let parallel = blocks.nnz >= PARALLEL_ENTRIES;
+    let parallel = a.nnz() >= PARALLEL_ENTRIES;
     if parallel {
         old.par_iter_mut()
             .with_min_len(4096)
@@ -309,7 +306,7 @@ mod tests {
         let mut a = laplacian_1d(n);
         let mut blocks = Blocks::default();
         blocks.arrange(&mut a);
-        assert!(blocks.nnz >= PARALLEL_ENTRIES, "the parallel path runs");
+        assert!(a.nnz() >= PARALLEL_ENTRIES, "the parallel path runs");
         let inv = vec![0.5; n];
         let b: Vec<f64> = (0..n)
             .map(|i| ((i * 7919) % 1000) as f64 / 1000.0)
