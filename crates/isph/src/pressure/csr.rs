@@ -11,11 +11,7 @@
 //! push onto `col`/`val` and close each row with [`Csr::finish_row`]), so that after the first
 //! few steps the three vectors have reached their working capacity and nothing reallocates.
 
-use rayon::prelude::*;
-
-/// Rows handed to one rayon task at least: below this the task overhead exceeds the work.
-/// (Only the work split depends on it, never the result: each row is summed by one task.)
-const MIN_ROWS_PER_TASK: usize = 512;
+use crate::team::{self, Team};
 
 /// Partial sums of [`sparse_dot`].
 const LANES: usize = 4;
@@ -137,16 +133,15 @@ impl Csr {
         sparse_dot(cols, vals, |j, a| a * x[j as usize])
     }
 
-    /// Matrix–vector product `y = A x`.
+    /// Matrix–vector product `y = A x` on the calling thread's [`Team`].
     ///
-    /// Parallel over the rows of `y`; every `y_i` is written by the one task that owns it and is
-    /// summed by that task in [`sparse_dot`]'s order, so the result is bit-identical at any thread
-    /// count.
+    /// Parallel over the rows of `y`; every `y_i` is written by the one chunk that owns it and is
+    /// summed in [`sparse_dot`]'s order, so the result is bit-identical at any thread count.
     /// Allocates nothing.
     ///
     /// # Panics
     /// If `y.len() != n_rows()`, or a column index is out of range of `x`.
-    pub fn mul_vec(&self, x: &[f64], y: &mut [f64]) {
+    pub fn mul_vec_in(&self, team: &Team, x: &[f64], y: &mut [f64]) {
         assert_eq!(
             y.len(),
             self.n_rows(),
@@ -154,18 +149,20 @@ impl Csr {
         );
         debug_assert_eq!(self.col.len(), self.nnz());
         debug_assert_eq!(self.val.len(), self.nnz());
-        y.par_iter_mut()
-            .with_min_len(MIN_ROWS_PER_TASK)
-            .enumerate()
-            .for_each(|(i, yi)| *yi = self.row_dot(i, x));
+        team.rows(y, |i, yi| *yi = self.row_dot(i, x));
+    }
+
+    /// [`Csr::mul_vec_in`] with a team of its own.
+    pub fn mul_vec(&self, x: &[f64], y: &mut [f64]) {
+        team::run(|t| self.mul_vec_in(t, x, y));
     }
 
     /// Residual `r = b − A x`, in one parallel pass (same row ownership and summation order as
-    /// [`Csr::mul_vec`], hence equally deterministic). Allocates nothing.
+    /// [`Csr::mul_vec_in`], hence equally deterministic). Allocates nothing.
     ///
     /// # Panics
     /// If `b.len()` or `r.len()` differs from `n_rows()`, or a column index is out of range of `x`.
-    pub fn residual(&self, b: &[f64], x: &[f64], r: &mut [f64]) {
+    pub fn residual_in(&self, team: &Team, b: &[f64], x: &[f64], r: &mut [f64]) {
         assert_eq!(
             r.len(),
             self.n_rows(),
@@ -176,28 +173,26 @@ impl Csr {
             self.n_rows(),
             "Csr::residual: b has the wrong length"
         );
-        r.par_iter_mut()
-            .with_min_len(MIN_ROWS_PER_TASK)
-            .zip(b.par_iter())
-            .enumerate()
-            .for_each(|(i, (ri, &bi))| *ri = bi - self.row_dot(i, x));
+        team.rows(r, |i, ri| *ri = b[i] - self.row_dot(i, x));
+    }
+
+    /// [`Csr::residual_in`] with a team of its own.
+    pub fn residual(&self, b: &[f64], x: &[f64], r: &mut [f64]) {
+        team::run(|t| self.residual_in(t, b, x, r));
     }
 
     /// `y ← y + A x`, in one parallel pass (row ownership and summation order as in
-    /// [`Csr::mul_vec`], hence equally deterministic). Allocates nothing.
+    /// [`Csr::mul_vec_in`], hence equally deterministic). Allocates nothing.
     ///
     /// # Panics
     /// If `y.len() != n_rows()`, or a column index is out of range of `x`.
-    pub fn mul_add_vec(&self, x: &[f64], y: &mut [f64]) {
+    pub fn mul_add_in(&self, team: &Team, x: &[f64], y: &mut [f64]) {
         assert_eq!(
             y.len(),
             self.n_rows(),
             "Csr::mul_add_vec: y has the wrong length"
         );
-        y.par_iter_mut()
-            .with_min_len(MIN_ROWS_PER_TASK)
-            .enumerate()
-            .for_each(|(i, yi)| *yi += self.row_dot(i, x));
+        team.rows(y, |i, yi| *yi += self.row_dot(i, x));
     }
 }
 

@@ -43,12 +43,14 @@
 //!
 //! # Determinism and allocation
 //!
-//! Every dot product and norm is [`crate::math::dot`], whose fixed block order makes it
-//! bit-identical at any thread count; the vector updates are element-wise and the products
-//! with `A` are row-owned ([`Csr::mul_vec`]), so the whole solve (iterates, iteration count,
-//! residual) is bit-identical at any thread count. The workspace vectors live in [`BiCgStab`]
-//! and only grow (`Vec::resize`), so once warmed up at the largest size, `solve` allocates
-//! nothing.
+//! The iteration runs on a [`crate::team`]: its helpers spin between the thirty or so short
+//! kernels of an iteration instead of sleeping, which rayon's fork–join made them do (at
+//! Δx = 0.01 m the solve ran 1.2× faster on two threads than on one, now 1.6×). Every dot
+//! product and norm is [`Team::dot`], in the fixed blocks of [`crate::math::dot`] (the same
+//! bits); the vector updates are element-wise and the products with `A` are row-owned
+//! ([`Csr::mul_vec_in`]), so the whole solve (iterates, iteration count, residual) is
+//! bit-identical at any thread count. The workspace vectors live in [`BiCgStab`] and only grow
+//! (`Vec::resize`), so once warmed up at the largest size, `solve` allocates nothing.
 //
 // Why the loop is written in-house rather than taken from a crate: no sparse-solver crate
 // assembles straight onto our neighbour pattern (all want their own matrix type, i.e. a copy
@@ -62,6 +64,7 @@ use rayon::prelude::*;
 use super::amg::{AmgPreconditioner, Coarsening};
 use super::csr::Csr;
 use crate::math::dot;
+use crate::team::{self, Team};
 
 /// Elements handed to one rayon task at least in the vector updates (work split only: the
 /// updates are element-wise, so the result does not depend on it).
@@ -186,6 +189,14 @@ pub struct BiCgStab {
     amg: AmgPreconditioner,
 }
 
+/// What [`BiCgStab::iterate`] aims at: the residual bar, `‖b‖₂`, and whether `K` is the AMG.
+#[derive(Clone, Copy)]
+struct Bar {
+    target: f64,
+    b_norm: f64,
+    amg: bool,
+}
+
 /// `‖a‖₂` through the deterministic [`dot`].
 fn norm(a: &[f64]) -> f64 {
     dot(a, a).sqrt()
@@ -247,14 +258,11 @@ impl BiCgStab {
     }
 
     /// Sets `r = b − A x` and the shadow `r̂ = r`; returns `‖r‖₂`.
-    fn restart(&mut self, a: &Csr, b: &[f64], x: &[f64]) -> f64 {
-        a.residual(b, x, &mut self.r);
-        self.r_hat
-            .par_iter_mut()
-            .with_min_len(MIN_LEN)
-            .zip(self.r.par_iter())
-            .for_each(|(h, &r)| *h = r);
-        norm(&self.r)
+    fn restart(&mut self, team: &Team, a: &Csr, b: &[f64], x: &[f64]) -> f64 {
+        a.residual_in(team, b, x, &mut self.r);
+        let r = &self.r;
+        team.rows(&mut self.r_hat, |i, h| *h = r[i]);
+        team.norm(&self.r)
     }
 
     /// Solves `A x = b`, warm-started from the `x` passed in.
@@ -311,18 +319,15 @@ impl BiCgStab {
         }
 
         let target = (params.rel_tol * b_norm).max(params.abs_tol);
-        let tolerance = target / b_norm;
-        let converged = |iterations: usize, r_norm: f64| SolveInfo {
-            iterations,
-            residual: r_norm / b_norm,
-        };
-
-        let mut r_norm = self.restart(a, b, x);
+        let r_norm = team::run(|t| self.restart(t, a, b, x));
         if !r_norm.is_finite() {
             return Err(SolveError::NonFinite { iterations: 0 });
         }
         if r_norm <= target {
-            return Ok(converged(0, r_norm));
+            return Ok(SolveInfo {
+                iterations: 0,
+                residual: r_norm / b_norm,
+            });
         }
         let amg = match params.preconditioner {
             Preconditioner::Jacobi => {
@@ -340,6 +345,37 @@ impl BiCgStab {
             }
         };
         let a = &*a;
+        let bar = Bar {
+            target,
+            b_norm,
+            amg,
+        };
+        team::run(|t| self.iterate(t, a, b, x, params, bar, r_norm))
+    }
+
+    /// The BiCGSTAB loop of [`BiCgStab::solve`] from the residual `r` of the warm start
+    /// (`‖r‖₂ = r_norm`), every kernel on `team`.
+    #[allow(clippy::too_many_arguments)]
+    fn iterate(
+        &mut self,
+        team: &Team,
+        a: &Csr,
+        b: &[f64],
+        x: &mut [f64],
+        params: &SolverParams,
+        bar: Bar,
+        mut r_norm: f64,
+    ) -> Result<SolveInfo, SolveError> {
+        let Bar {
+            target,
+            b_norm,
+            amg,
+        } = bar;
+        let tolerance = target / b_norm;
+        let converged = |iterations: usize, r_norm: f64| SolveInfo {
+            iterations,
+            residual: r_norm / b_norm,
+        };
 
         let mut r_hat_norm = r_norm;
         let mut restarted = false; // the one breakdown restart has been used
@@ -351,7 +387,7 @@ impl BiCgStab {
         // a second one is fatal. Evaluates to the new ‖r‖, or returns from `solve`.
         macro_rules! breakdown {
             () => {{
-                r_norm = self.restart(a, b, x);
+                r_norm = self.restart(team, a, b, x);
                 if !r_norm.is_finite() {
                     return Err(SolveError::NonFinite { iterations: it });
                 }
@@ -376,7 +412,7 @@ impl BiCgStab {
         // with a fresh shadow (residual replacement; does not count as a breakdown).
         macro_rules! check_true_residual {
             () => {{
-                r_norm = self.restart(a, b, x);
+                r_norm = self.restart(team, a, b, x);
                 if !r_norm.is_finite() {
                     return Err(SolveError::NonFinite { iterations: it });
                 }
@@ -391,7 +427,7 @@ impl BiCgStab {
 
         while it < params.max_iters {
             // ρᵢ = (r̂, rᵢ₋₁)
-            let rho = dot(&self.r_hat, &self.r);
+            let rho = team.dot(&self.r_hat, &self.r);
             if !rho.is_finite() {
                 return Err(SolveError::NonFinite { iterations: it });
             }
@@ -414,31 +450,24 @@ impl BiCgStab {
                     r + beta * (p - omega_prev * v)
                 }
             };
-            let pairs = self
-                .p
-                .par_iter_mut()
-                .with_min_len(MIN_LEN)
-                .zip(self.r.par_iter())
-                .zip(self.v.par_iter());
+            let (r, v) = (&self.r, &self.v);
             if amg {
-                pairs.for_each(|((p, &r), &v)| *p = direction(*p, r, v));
-                self.amg.apply(a, &self.p, &mut self.phat);
+                team.rows(&mut self.p, |i, p| *p = direction(*p, r[i], v[i]));
+                self.amg.apply(team, a, &self.p, &mut self.phat);
             } else {
-                pairs
-                    .zip(self.phat.par_iter_mut())
-                    .zip(self.diag_inv.par_iter())
-                    .for_each(|((((p, &r), &v), ph), &d)| {
-                        *p = direction(*p, r, v);
-                        *ph = d * *p;
-                    });
+                let d = &self.diag_inv;
+                team.rows2(&mut self.p, &mut self.phat, |i, p, ph| {
+                    *p = direction(*p, r[i], v[i]);
+                    *ph = d[i] * *p;
+                });
             }
             first = false;
             rho_prev = rho;
 
             // vᵢ = A p̂, α = ρᵢ / (r̂, vᵢ)
-            a.mul_vec(&self.phat, &mut self.v);
-            let r_hat_v = dot(&self.r_hat, &self.v);
-            let v_norm = norm(&self.v);
+            a.mul_vec_in(team, &self.phat, &mut self.v);
+            let r_hat_v = team.dot(&self.r_hat, &self.v);
+            let v_norm = team.norm(&self.v);
             if !(r_hat_v.is_finite() && v_norm.is_finite()) {
                 return Err(SolveError::NonFinite { iterations: it });
             }
@@ -448,66 +477,51 @@ impl BiCgStab {
             alpha = rho / r_hat_v;
 
             // s = rᵢ₋₁ − α vᵢ (into r), ŝ = K⁻¹ s
-            let half_step = self
-                .r
-                .par_iter_mut()
-                .with_min_len(MIN_LEN)
-                .zip(self.v.par_iter());
+            let v = &self.v;
             if amg {
-                half_step.for_each(|(r, &v)| *r -= alpha * v);
-                self.amg.apply(a, &self.r, &mut self.shat);
+                team.rows(&mut self.r, |i, r| *r -= alpha * v[i]);
+                self.amg.apply(team, a, &self.r, &mut self.shat);
             } else {
-                half_step
-                    .zip(self.shat.par_iter_mut())
-                    .zip(self.diag_inv.par_iter())
-                    .for_each(|(((r, &v), sh), &d)| {
-                        *r -= alpha * v;
-                        *sh = d * *r;
-                    });
+                let d = &self.diag_inv;
+                team.rows2(&mut self.r, &mut self.shat, |i, r, sh| {
+                    *r -= alpha * v[i];
+                    *sh = d[i] * *r;
+                });
             }
             it += 1;
-            let s_norm = norm(&self.r);
+            let s_norm = team.norm(&self.r);
             if !s_norm.is_finite() {
                 return Err(SolveError::NonFinite { iterations: it });
             }
             if s_norm <= target {
                 // Converged at the half step: xᵢ = xᵢ₋₁ + α p̂.
-                x.par_iter_mut()
-                    .with_min_len(MIN_LEN)
-                    .zip(self.phat.par_iter())
-                    .for_each(|(x, &ph)| *x += alpha * ph);
+                let phat = &self.phat;
+                team.rows(x, |i, x| *x += alpha * phat[i]);
                 check_true_residual!();
             }
 
             // t = A ŝ, ωᵢ = (t, s) / (t, t)
-            a.mul_vec(&self.shat, &mut self.t);
-            let tt = dot(&self.t, &self.t);
-            let ts = dot(&self.t, &self.r);
+            a.mul_vec_in(team, &self.shat, &mut self.t);
+            let tt = team.dot(&self.t, &self.t);
+            let ts = team.dot(&self.t, &self.r);
             if !(tt.is_finite() && ts.is_finite()) {
                 return Err(SolveError::NonFinite { iterations: it });
             }
             if tt == 0.0 || vanishes(ts, tt.sqrt(), s_norm) {
                 // ω ≈ 0: keep the BiCG half step xᵢ = xᵢ₋₁ + α p̂, then restart.
-                x.par_iter_mut()
-                    .with_min_len(MIN_LEN)
-                    .zip(self.phat.par_iter())
-                    .for_each(|(x, &ph)| *x += alpha * ph);
+                let phat = &self.phat;
+                team.rows(x, |i, x| *x += alpha * phat[i]);
                 breakdown!();
             }
             omega = ts / tt;
 
             // xᵢ = xᵢ₋₁ + α p̂ + ωᵢ ŝ, rᵢ = s − ωᵢ t
-            x.par_iter_mut()
-                .with_min_len(MIN_LEN)
-                .zip(self.r.par_iter_mut())
-                .zip(self.phat.par_iter())
-                .zip(self.shat.par_iter())
-                .zip(self.t.par_iter())
-                .for_each(|((((x, r), &ph), &sh), &t)| {
-                    *x += alpha * ph + omega * sh;
-                    *r -= omega * t;
-                });
-            r_norm = norm(&self.r);
+            let (phat, shat, t) = (&self.phat, &self.shat, &self.t);
+            team.rows2(x, &mut self.r, |i, x, r| {
+                *x += alpha * phat[i] + omega * shat[i];
+                *r -= omega * t[i];
+            });
+            r_norm = team.norm(&self.r);
             if !r_norm.is_finite() {
                 return Err(SolveError::NonFinite { iterations: it });
             }
@@ -518,10 +532,8 @@ impl BiCgStab {
 
         // Out of iterations: report the true residual (it may even pass, if the recurrence
         // residual had drifted above it).
-        let r_norm = norm({
-            a.residual(b, x, &mut self.r);
-            &self.r
-        });
+        a.residual_in(team, b, x, &mut self.r);
+        let r_norm = team.norm(&self.r);
         if !r_norm.is_finite() {
             return Err(SolveError::NonFinite { iterations: it });
         }

@@ -7,7 +7,7 @@
 //! (`../shared/docs/dependencies.md`) allocate their results.
 
 use crate::pressure::csr::{sparse_dot, Csr};
-use rayon::prelude::*;
+use crate::team::Team;
 
 /// The restriction `R = Pᵀ`, kept as positions in `P`: row `J` lists the entries of column `J`
 /// of `P` in increasing row of `P` (repeated entries stay separate), each as that row and the
@@ -63,23 +63,20 @@ impl Transpose {
             .map(|(&i, &k)| (i as usize, p.val[k as usize]))
     }
 
-    /// `y = R x = Pᵀ x`, parallel over the rows of `y`, each summed by one task in the order of
+    /// `y = R x = Pᵀ x` on `team`, parallel over the rows of `y`, each summed in the order of
     /// [`sparse_dot`] (bit-identical at any thread count). Allocates nothing.
-    pub fn mul_vec(&self, p: &Csr, x: &[f64], y: &mut [f64]) {
+    pub fn mul_vec(&self, team: &Team, p: &Csr, x: &[f64], y: &mut [f64]) {
         assert_eq!(
             y.len(),
             self.n_rows(),
             "Transpose::mul_vec: y has the wrong length"
         );
-        y.par_iter_mut()
-            .with_min_len(512)
-            .enumerate()
-            .for_each(|(big_j, y)| {
-                let r = self.row_ptr[big_j]..self.row_ptr[big_j + 1];
-                *y = sparse_dot(&self.col[r.clone()], &self.at[r], |i, k| {
-                    p.val[k as usize] * x[i as usize]
-                });
+        team.rows(y, |big_j, y| {
+            let r = self.row_ptr[big_j]..self.row_ptr[big_j + 1];
+            *y = sparse_dot(&self.col[r.clone()], &self.at[r], |i, k| {
+                p.val[k as usize] * x[i as usize]
             });
+        });
     }
 }
 
@@ -204,7 +201,7 @@ mod tests {
         // R x against the dense transpose, summed in the same order.
         let x: Vec<f64> = (0..40).map(|i| (i as f64 * 0.7).cos()).collect();
         let mut y = vec![0.0; 12];
-        r.mul_vec(&p, &x, &mut y);
+        crate::team::run(|t| r.mul_vec(t, &p, &x, &mut y));
         for (big_j, &y) in y.iter().enumerate() {
             let want: f64 = (0..40).map(|i| dr[big_j][i] * x[i]).sum();
             assert!((y - want).abs() < 1e-13, "row {big_j}");

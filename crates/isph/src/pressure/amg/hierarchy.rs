@@ -25,6 +25,7 @@ use super::galerkin::{galerkin, GalerkinScratch, Transpose};
 use super::smoother::{sweep, Blocks, Sweep};
 use crate::math::dot;
 use crate::pressure::csr::Csr;
+use crate::team::Team;
 use rayon::prelude::*;
 
 /// A level with at most this many rows is the coarsest.
@@ -227,7 +228,7 @@ impl SmoothedAggregation {
     ///
     /// # Panics
     /// If [`SmoothedAggregation::setup`] has not run for a matrix of `a`'s size.
-    pub fn apply(&mut self, a: &Csr, r: &[f64], z: &mut [f64]) {
+    pub fn apply(&mut self, team: &Team, a: &Csr, r: &[f64], z: &mut [f64]) {
         let last = self.depth - 1;
         for k in 0..last {
             let (fine, coarse) = self.levels.split_at_mut(k + 1);
@@ -247,12 +248,12 @@ impl SmoothedAggregation {
             } else {
                 (&*level_a, b, x)
             };
-            x.par_iter_mut().with_min_len(512).for_each(|v| *v = 0.0);
-            sweep(op, blocks, inv_diag, b, x, old, Sweep::Forward);
-            op.residual(b, x, res);
-            restrict.mul_vec(p, res, &mut coarse[0].b);
+            team.rows(x, |_, v| *v = 0.0);
+            sweep(team, op, blocks, inv_diag, b, x, old, Sweep::Forward);
+            op.residual_in(team, b, x, res);
+            restrict.mul_vec(team, p, res, &mut coarse[0].b);
         }
-        self.solve_coarsest(a, r, z);
+        self.solve_coarsest(team, a, r, z);
         for k in (0..last).rev() {
             let (fine, coarse) = self.levels.split_at_mut(k + 1);
             let Level {
@@ -270,13 +271,13 @@ impl SmoothedAggregation {
             } else {
                 (&*level_a, b, x)
             };
-            p.mul_add_vec(&coarse[0].x, x);
-            sweep(op, blocks, inv_diag, b, x, old, Sweep::Backward);
+            p.mul_add_in(team, &coarse[0].x, x);
+            sweep(team, op, blocks, inv_diag, b, x, old, Sweep::Backward);
         }
     }
 
     /// The coarsest level's correction; `r`, `z` are level 0's (used when it is the coarsest).
-    fn solve_coarsest(&mut self, a: &Csr, r: &[f64], z: &mut [f64]) {
+    fn solve_coarsest(&mut self, team: &Team, a: &Csr, r: &[f64], z: &mut [f64]) {
         let k = self.depth - 1;
         let Level {
             a: level_a,
@@ -295,8 +296,8 @@ impl SmoothedAggregation {
         }
         x.fill(0.0);
         for _ in 0..COARSE_SWEEPS {
-            sweep(op, blocks, inv_diag, b, x, old, Sweep::Forward);
-            sweep(op, blocks, inv_diag, b, x, old, Sweep::Backward);
+            sweep(team, op, blocks, inv_diag, b, x, old, Sweep::Forward);
+            sweep(team, op, blocks, inv_diag, b, x, old, Sweep::Backward);
         }
     }
 }
@@ -338,7 +339,7 @@ mod tests {
         assert_eq!(amg.shape(&a).len(), 1);
         let r: Vec<f64> = (0..144).map(|i| (i as f64 * 0.37).sin()).collect();
         let mut z = vec![0.0; 144];
-        amg.apply(&a, &r, &mut z);
+        crate::team::run(|t| amg.apply(t, &a, &r, &mut z));
         let mut res = vec![0.0; 144];
         a.residual(&r, &z, &mut res);
         assert!(res.iter().all(|v| v.abs() < 1e-12), "{res:?}");
@@ -367,7 +368,7 @@ mod tests {
         let norm = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>().sqrt();
         let first = norm(&r);
         for _ in 0..5 {
-            amg.apply(&a, &r, &mut z);
+            crate::team::run(|t| amg.apply(t, &a, &r, &mut z));
             x.iter_mut().zip(&z).for_each(|(x, z)| *x += z);
             a.residual(&b, &x, &mut r);
         }

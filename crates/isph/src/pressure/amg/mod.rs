@@ -22,6 +22,7 @@ pub mod ruge_stuben;
 pub mod smoother;
 
 use super::csr::Csr;
+use crate::team::Team;
 use hierarchy::SmoothedAggregation;
 use ruge_stuben::RugeStuben;
 
@@ -110,9 +111,9 @@ impl AmgPreconditioner {
     ///
     /// # Panics
     /// If [`AmgPreconditioner::prepare`] has not succeeded for a matrix of `a`'s size.
-    pub fn apply(&mut self, a: &Csr, r: &[f64], z: &mut [f64]) {
+    pub fn apply(&mut self, team: &Team, a: &Csr, r: &[f64], z: &mut [f64]) {
         match self.built.expect("AMG prepared before use") {
-            Coarsening::SmoothedAggregation => self.aggregation.apply(a, r, z),
+            Coarsening::SmoothedAggregation => self.aggregation.apply(team, a, r, z),
             Coarsening::RugeStuben => self.ruge_stuben.apply(r, z),
         }
     }

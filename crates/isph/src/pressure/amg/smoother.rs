@@ -14,7 +14,7 @@
 
 use crate::math::par_rows_mut;
 use crate::pressure::csr::{sparse_dot, Csr};
-use rayon::prelude::*;
+use crate::team::Team;
 
 /// Blocks per level of the hybrid sweep. More blocks let more threads work and cost iterations:
 /// on the peer dam break at Δx = 0.01 m (24 832 unknowns, 2 threads) 1, 2, 4, 8 and 16 blocks
@@ -105,15 +105,18 @@ impl Blocks {
     }
 
     /// Rows of each block in use, in order.
+    #[cfg(test)]
     fn ranges(&self) -> impl Iterator<Item = std::ops::Range<usize>> + '_ {
         self.start[..=self.count].windows(2).map(|w| w[0]..w[1])
     }
 }
 
-/// One hybrid Gauss–Seidel sweep on `A x = b` (module documentation) with `a` arranged by
-/// `blocks` ([`Blocks::arrange`]); `inv_diag[i] = 1 / a_ii` (`0` skips the row), `old` is
-/// scratch of `x`'s length. Allocates nothing.
+/// One hybrid Gauss–Seidel sweep on `A x = b` (module documentation) on `team`, with `a`
+/// arranged by `blocks` ([`Blocks::arrange`]); `inv_diag[i] = 1 / a_ii` (`0` skips the row),
+/// `old` is scratch of `x`'s length. Allocates nothing.
+#[allow(clippy::too_many_arguments)]
 pub fn sweep(
+    team: &Team,
     a: &Csr,
     blocks: &Blocks,
     inv_diag: &[f64],
@@ -125,10 +128,8 @@ pub fn sweep(
     debug_assert_eq!(blocks.inner.len(), a.n_rows());
     let parallel = a.nnz() >= PARALLEL_ENTRIES;
     if parallel {
-        old.par_iter_mut()
-            .with_min_len(4096)
-            .zip(x.par_iter())
-            .for_each(|(o, &v)| *o = v);
+        let x = &*x;
+        team.rows(old, |i, o| *o = x[i]);
     } else {
         old.copy_from_slice(x);
     }
@@ -147,21 +148,14 @@ pub fn sweep(
             Sweep::Backward => (lo..hi).rev().for_each(&mut relax),
         }
     };
-    // The blocks as disjoint slices of x, each with its first row.
-    let mut parts: [(usize, &mut [f64]); BLOCKS] = Default::default();
-    let mut rest = x;
-    for (part, rows) in parts.iter_mut().zip(blocks.ranges()) {
-        let (head, tail) = std::mem::take(&mut rest).split_at_mut(rows.len());
-        *part = (rows.start, head);
-        rest = tail;
-    }
-    let parts = &mut parts[..blocks.count];
+    let start = &blocks.start;
+    let block = |c: usize| start[c]..start[c + 1];
     if parallel {
-        parts
-            .par_iter_mut()
-            .for_each(|(lo, xs)| relax_block(*lo, xs));
+        team.for_each(x, blocks.count, block, |_, lo, xs| relax_block(lo, xs));
     } else {
-        parts.iter_mut().for_each(|(lo, xs)| relax_block(*lo, xs));
+        for c in 0..blocks.count {
+            relax_block(start[c], &mut x[block(c)]);
+        }
     }
 }
 
@@ -211,12 +205,12 @@ mod tests {
         let b = [1.0, 2.0, 3.0];
         let mut x = vec![0.0; 3];
         let mut old = vec![0.0; 3];
-        sweep(&a, &blocks, &inv, &b, &mut x, &mut old, Sweep::Forward);
+        crate::team::run(|t| sweep(t, &a, &blocks, &inv, &b, &mut x, &mut old, Sweep::Forward));
         let x0 = 0.25;
         let x1 = (2.0 + x0) / 4.0;
         let x2 = (3.0 + x1) / 4.0;
         assert_eq!(x, vec![x0, x1, x2]);
-        sweep(&a, &blocks, &inv, &b, &mut x, &mut old, Sweep::Backward);
+        crate::team::run(|t| sweep(t, &a, &blocks, &inv, &b, &mut x, &mut old, Sweep::Backward));
         let y2 = (3.0 + x1) / 4.0;
         let y1 = (2.0 + x0 + y2) / 4.0;
         let y0 = (1.0 + y1) / 4.0;
@@ -242,7 +236,7 @@ mod tests {
         let b = vec![1.0; n];
         let mut x = vec![0.0; n];
         let mut old = vec![0.0; n];
-        sweep(&a, &blocks, &inv, &b, &mut x, &mut old, Sweep::Forward);
+        crate::team::run(|t| sweep(t, &a, &blocks, &inv, &b, &mut x, &mut old, Sweep::Forward));
         assert_eq!(x[big], 0.5, "first row of block 2 sees zeros of block 1");
         assert_eq!(x[big + 1], (1.0 + 0.5) / 2.0);
         assert!(x[big - 1] > 0.9, "block 1 is serial Gauss–Seidel");
@@ -314,8 +308,12 @@ mod tests {
         let run = |threads: usize| {
             crate::math::testing::in_pool(threads, || {
                 let (mut x, mut old) = (vec![0.0; n], vec![0.0; n]);
-                sweep(&a, &blocks, &inv, &b, &mut x, &mut old, Sweep::Forward);
-                sweep(&a, &blocks, &inv, &b, &mut x, &mut old, Sweep::Backward);
+                crate::team::run(|t| {
+                    sweep(t, &a, &blocks, &inv, &b, &mut x, &mut old, Sweep::Forward)
+                });
+                crate::team::run(|t| {
+                    sweep(t, &a, &blocks, &inv, &b, &mut x, &mut old, Sweep::Backward)
+                });
                 x
             })
         };

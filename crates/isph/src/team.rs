@@ -1,0 +1,458 @@
+//! A spinning work team for the pressure solve: many short parallel phases, each started in
+//! well under a microsecond.
+//!
+//! One BiCGSTAB iteration with the AMG V-cycle runs about thirty parallel kernels of 10–300 µs
+//! each at 25 k unknowns, with short serial work between them (the coarse levels, the scalars of
+//! the iteration). Through rayon each kernel is a fork–join whose idle worker first spins and
+//! then sleeps on a futex; after a serial gap of 100 µs the next 2-thread product took about
+//! 50 µs longer (docs/performance.md), and at Δx = 0.01 m two threads made the solve only
+//! 1.2× faster than one while the other stages gained 1.6–1.8×. A team keeps its helpers
+//! spinning for the whole solve instead.
+//!
+//! **How it works.** [`run`] starts `rayon::current_num_threads() − 1` helpers through
+//! `rayon::join` (nothing is allocated) and runs the caller's closure, the *leader*, on the
+//! calling thread. The leader drives the control flow; each parallel phase
+//! ([`Team::for_each`], [`Team::sum`], …) is a number of chunks, published to the helpers and
+//! claimed one at a time by whoever is free, the leader included. The leader goes on when
+//! every chunk is done. A helper that never gets a thread (all workers busy) is not waited
+//! for: the leader then does every chunk itself, so a team cannot deadlock, and when the leader
+//! returns, a late helper finds the team closed and returns at once.
+//!
+//! **Determinism.** A phase's chunks are fixed by the caller from the problem alone (rows,
+//! blocks), never from the threads, and each chunk writes only its own outputs; [`Team::sum`]
+//! adds the chunks' partial sums in chunk order. So the results are the same whichever thread
+//! runs a chunk, at any thread count.
+//
+//
+// The one module of the library with `unsafe` code (the workspace denies it elsewhere): handing
+// the leader's per-phase closure to threads that outlive no phase, and disjoint parts of one
+// `&mut` slice to the chunks of a phase, which is what `rayon::scope` and `par_chunks_mut` do
+// inside rayon. Each use states why it is sound; `Team::for_each` checks its ranges first.
+//
+// Written in-house: rayon has no persistent spinning team, and the OpenMP-style crates we
+// know either spawn their own threads (allocating, outside the pool `isph` runs in) or block on
+// futexes between regions, which is the cost this module removes.
+
+#![allow(unsafe_code)]
+
+use std::ops::Range;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicBool, AtomicPtr, AtomicU64, AtomicUsize, Ordering};
+
+use crate::math::N_PARTIALS;
+
+/// Most chunks of one phase (the claim word keeps the count and the next chunk in 20 bits each).
+pub const MAX_CHUNKS: usize = (1 << 20) - 1;
+
+/// Most blocks of one [`Team::sum`].
+pub const MAX_SUM_BLOCKS: usize = 256;
+
+/// Blocks of a [`Team::sum`] claimed at once (a claim is an atomic operation on a shared word,
+/// about 50 ns; a block of a 25 k-element dot takes about 100 ns).
+const BLOCKS_PER_CHUNK: usize = 8;
+
+/// Elements of one chunk of [`Team::rows`]: 25 k unknowns make 13 chunks, so two threads
+/// balance to within one chunk (about 8 % of a product), while a claim costs under 1 % of it.
+pub const ROW_CHUNK: usize = 2048;
+
+/// Spins of a waiting thread before it starts yielding its core (roughly 10–50 µs).
+const SPINS_BEFORE_YIELD: u32 = 1 << 14;
+
+/// The claim word: phase (24 bits) | chunk count (20) | next unclaimed chunk (20).
+fn pack(phase: u64, count: usize, next: usize) -> u64 {
+    (phase << 40) | ((count as u64) << 20) | next as u64
+}
+
+fn unpack(w: u64) -> (u64, usize, usize) {
+    (
+        w >> 40,
+        ((w >> 20) & MAX_CHUNKS as u64) as usize,
+        (w & MAX_CHUNKS as u64) as usize,
+    )
+}
+
+/// The work of a phase, `f(chunk)`.
+type Job<'a> = &'a (dyn Fn(usize) + Sync);
+
+/// A running team (see the module documentation). Handed to the leader's closure by [`run`].
+pub struct Team {
+    claim: AtomicU64,
+    done: AtomicUsize,
+    /// The current phase's [`Job`]: the address of the leader's stack slot that holds it, set
+    /// before the phase's chunks become claimable and valid until they are all done.
+    job: AtomicPtr<()>,
+    /// Set by the leader when it returns: helpers leave.
+    closed: AtomicBool,
+    /// A chunk panicked on a helper.
+    poisoned: AtomicBool,
+    size: usize,
+}
+
+/// Runs `leader` with a team of the current rayon pool's threads and returns its result.
+/// Outside a pool of several threads the leader runs alone (every phase on the calling thread).
+pub fn run<R: Send>(leader: impl FnOnce(&Team) -> R + Send) -> R {
+    let team = Team {
+        claim: AtomicU64::new(pack(0, 0, 0)),
+        done: AtomicUsize::new(0),
+        job: AtomicPtr::new(std::ptr::null_mut()),
+        closed: AtomicBool::new(false),
+        poisoned: AtomicBool::new(false),
+        size: rayon::current_num_threads(),
+    };
+    let result = with_helpers(&team, team.size - 1, leader);
+    if team.poisoned.load(Ordering::Acquire) {
+        panic!("a team chunk panicked on a helper thread");
+    }
+    result
+}
+
+/// `helpers` helpers started through nested `rayon::join`s around the leader.
+fn with_helpers<R: Send>(team: &Team, helpers: usize, leader: impl FnOnce(&Team) -> R + Send) -> R {
+    if helpers == 0 {
+        // Closed on the way out, by a panic too: `rayon::join` waits for the helpers before it
+        // passes the leader's panic on.
+        let _close = Close(team);
+        return leader(team);
+    }
+    rayon::join(|| with_helpers(team, helpers - 1, leader), || team.help()).0
+}
+
+/// Closes the team when dropped.
+struct Close<'a>(&'a Team);
+
+impl Drop for Close<'_> {
+    fn drop(&mut self) {
+        self.0.closed.store(true, Ordering::Release);
+    }
+}
+
+/// Waits with `spin_loop` hints, then by yielding the core (a machine with more threads than
+/// cores must let the thread being waited for run).
+fn backoff(spins: &mut u32) {
+    if *spins < SPINS_BEFORE_YIELD {
+        *spins += 1;
+        std::hint::spin_loop();
+    } else {
+        std::thread::yield_now();
+    }
+}
+
+impl Team {
+    /// Threads the team may use (its helpers may not all turn up).
+    pub fn size(&self) -> usize {
+        self.size
+    }
+
+    /// A helper: claims and runs chunks of each phase until the leader closes the team.
+    fn help(&self) {
+        let mut spins = 0;
+        loop {
+            if self.closed.load(Ordering::Acquire) {
+                return;
+            }
+            let w = self.claim.load(Ordering::Acquire);
+            let (_, count, next) = unpack(w);
+            if next >= count {
+                backoff(&mut spins);
+                continue;
+            }
+            // Loaded after the phase's claim word, so it is this phase's job or a later one's;
+            // a successful claim of chunk `next` proves the phase is not over, so it is this
+            // phase's, and its slot stays valid until the chunk is counted done.
+            let job = self.job.load(Ordering::Acquire);
+            if self
+                .claim
+                .compare_exchange_weak(w, w + 1, Ordering::AcqRel, Ordering::Relaxed)
+                .is_err()
+            {
+                continue;
+            }
+            spins = 0;
+            // SAFETY: see above; the leader's slot holds a `Job` until `done` reaches the count.
+            let job = unsafe { *(job as *const Job<'_>) };
+            if catch_unwind(AssertUnwindSafe(|| job(next))).is_err() {
+                self.poisoned.store(true, Ordering::Release);
+            }
+            self.done.fetch_add(1, Ordering::AcqRel);
+        }
+    }
+
+    /// Runs `f(c)` for every chunk `c < chunks`, on the leader and the helpers; returns when all
+    /// are done. Must be called by the leader (the closure of [`run`]).
+    pub fn phase(&self, chunks: usize, f: &(dyn Fn(usize) + Sync)) {
+        assert!(chunks <= MAX_CHUNKS, "a phase of {chunks} chunks");
+        if chunks == 0 {
+            return;
+        }
+        if self.size == 1 || chunks == 1 {
+            (0..chunks).for_each(f);
+            return;
+        }
+        let (phase, _, _) = unpack(self.claim.load(Ordering::Relaxed));
+        let phase = (phase + 1) & ((1 << 24) - 1);
+        // The slot lives on this frame, which outlives every chunk of the phase (the loop
+        // below waits for all of them).
+        let slot: Job<'_> = f;
+        self.job
+            .store(&slot as *const Job<'_> as *mut (), Ordering::Release);
+        self.done.store(0, Ordering::Relaxed);
+        self.claim.store(pack(phase, chunks, 0), Ordering::Release);
+        let mut spins = 0;
+        loop {
+            let w = self.claim.load(Ordering::Acquire);
+            let (_, _, next) = unpack(w);
+            if next >= chunks {
+                break;
+            }
+            if self
+                .claim
+                .compare_exchange_weak(w, w + 1, Ordering::AcqRel, Ordering::Relaxed)
+                .is_ok()
+            {
+                // A panic must not unwind this frame while helpers may still run chunks that
+                // borrow it: it is passed on once the phase is over.
+                if catch_unwind(AssertUnwindSafe(|| f(next))).is_err() {
+                    self.poisoned.store(true, Ordering::Release);
+                }
+                self.done.fetch_add(1, Ordering::AcqRel);
+            }
+        }
+        while self.done.load(Ordering::Acquire) < chunks {
+            backoff(&mut spins);
+        }
+        if self.poisoned.load(Ordering::Acquire) {
+            panic!("a team chunk panicked");
+        }
+    }
+
+    /// Splits `out` into the disjoint ranges `bounds(0), bounds(1), …` (`parts` of them, in
+    /// increasing order) and runs `f(c, range_start, &mut out[bounds(c)])` for each as one
+    /// phase.
+    ///
+    /// # Panics
+    /// If the ranges are not increasing and disjoint or leave `out`.
+    pub fn for_each<T: Send>(
+        &self,
+        out: &mut [T],
+        parts: usize,
+        bounds: impl Fn(usize) -> Range<usize> + Sync,
+        f: impl Fn(usize, usize, &mut [T]) + Sync,
+    ) {
+        check_ranges(out.len(), parts, &bounds);
+        let base = SendPtr(out.as_mut_ptr());
+        self.phase(parts, &|c| {
+            let r = bounds(c);
+            // SAFETY: the ranges are disjoint and inside `out` (checked above), each chunk is
+            // run exactly once, and `out` is borrowed mutably for the whole phase.
+            let part = unsafe { std::slice::from_raw_parts_mut(base.get().add(r.start), r.len()) };
+            f(c, r.start, part);
+        });
+    }
+
+    /// [`Team::for_each`] over two slices cut at the same ranges.
+    pub fn for_each2<T: Send, U: Send>(
+        &self,
+        out: &mut [T],
+        other: &mut [U],
+        parts: usize,
+        bounds: impl Fn(usize) -> Range<usize> + Sync,
+        f: impl Fn(usize, &mut [T], &mut [U]) + Sync,
+    ) {
+        check_ranges(out.len().min(other.len()), parts, &bounds);
+        let (a, b) = (SendPtr(out.as_mut_ptr()), SendPtr(other.as_mut_ptr()));
+        self.phase(parts, &|c| {
+            let r = bounds(c);
+            // SAFETY: as in `for_each`, for both slices.
+            let (pa, pb) = unsafe {
+                (
+                    std::slice::from_raw_parts_mut(a.get().add(r.start), r.len()),
+                    std::slice::from_raw_parts_mut(b.get().add(r.start), r.len()),
+                )
+            };
+            f(r.start, pa, pb);
+        });
+    }
+
+    /// `Σ_k f(k)` over the blocks `k < blocks ≤ MAX_SUM_BLOCKS`, the partial sums added in
+    /// block order (the same bits whichever thread ran a block). One phase, each chunk a run of
+    /// [`BLOCKS_PER_CHUNK`] blocks.
+    pub fn sum(&self, blocks: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
+        assert!(blocks <= MAX_SUM_BLOCKS, "a sum of {blocks} blocks");
+        let partial: [AtomicU64; MAX_SUM_BLOCKS] = std::array::from_fn(|_| AtomicU64::new(0));
+        let partial = &partial[..blocks];
+        self.phase(blocks.div_ceil(BLOCKS_PER_CHUNK), &|c| {
+            for k in even(blocks, blocks.div_ceil(BLOCKS_PER_CHUNK), c) {
+                partial[k].store(f(k).to_bits(), Ordering::Relaxed);
+            }
+        });
+        partial
+            .iter()
+            .map(|p| f64::from_bits(p.load(Ordering::Relaxed)))
+            .sum()
+    }
+
+    /// `(a, b) = Σ_k a_k b_k` in the blocks of [`crate::math::dot`] (the same bits).
+    pub fn dot(&self, a: &[f64], b: &[f64]) -> f64 {
+        assert_eq!(a.len(), b.len(), "Team::dot: lengths differ");
+        let n = a.len();
+        self.sum(N_PARTIALS, |k| {
+            let r = even(n, N_PARTIALS, k);
+            a[r.clone()].iter().zip(&b[r]).map(|(x, y)| x * y).sum()
+        })
+    }
+
+    /// `‖a‖₂` through [`Team::dot`].
+    pub fn norm(&self, a: &[f64]) -> f64 {
+        self.dot(a, a).sqrt()
+    }
+
+    /// `f(i, &mut out[i])` for every `i`, in chunks of [`ROW_CHUNK`] elements (one phase).
+    pub fn rows<T: Send>(&self, out: &mut [T], f: impl Fn(usize, &mut T) + Sync) {
+        let n = out.len();
+        let parts = n.div_ceil(ROW_CHUNK);
+        self.for_each(
+            out,
+            parts,
+            |c| even(n, parts, c),
+            |_, lo, part| {
+                for (k, o) in part.iter_mut().enumerate() {
+                    f(lo + k, o);
+                }
+            },
+        );
+    }
+
+    /// `f(i, &mut a[i], &mut b[i])` for every `i`, in chunks of [`ROW_CHUNK`] (one phase).
+    pub fn rows2<T: Send, U: Send>(
+        &self,
+        a: &mut [T],
+        b: &mut [U],
+        f: impl Fn(usize, &mut T, &mut U) + Sync,
+    ) {
+        assert_eq!(a.len(), b.len(), "Team::rows2: lengths differ");
+        let n = a.len();
+        let parts = n.div_ceil(ROW_CHUNK);
+        self.for_each2(
+            a,
+            b,
+            parts,
+            |c| even(n, parts, c),
+            |lo, pa, pb| {
+                for (k, (x, y)) in pa.iter_mut().zip(pb.iter_mut()).enumerate() {
+                    f(lo + k, x, y);
+                }
+            },
+        );
+    }
+}
+
+/// Panics unless `bounds(0..parts)` are increasing, disjoint ranges inside `0..len`.
+fn check_ranges(len: usize, parts: usize, bounds: &impl Fn(usize) -> Range<usize>) {
+    let mut end = 0;
+    for c in 0..parts {
+        let r = bounds(c);
+        assert!(
+            r.start >= end && r.start <= r.end && r.end <= len,
+            "team chunk {c}: range {r:?} overlaps or leaves 0..{len}"
+        );
+        end = r.end;
+    }
+}
+
+/// `0..n` cut into `parts` ranges of equal length (the last shorter): the `c`-th.
+pub fn even(n: usize, parts: usize, c: usize) -> Range<usize> {
+    let len = n.div_ceil(parts.max(1)).max(1);
+    (c * len).min(n)..((c + 1) * len).min(n)
+}
+
+/// A raw pointer that may cross threads (the phases above keep its uses disjoint).
+struct SendPtr<T>(*mut T);
+
+impl<T> Clone for SendPtr<T> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<T> Copy for SendPtr<T> {}
+
+impl<T> SendPtr<T> {
+    fn get(self) -> *mut T {
+        self.0
+    }
+}
+
+// SAFETY: used only to hand disjoint sub-slices of one `&mut [T]` (T: Send) to the chunks.
+unsafe impl<T: Send> Send for SendPtr<T> {}
+unsafe impl<T: Send> Sync for SendPtr<T> {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::testing::in_pool;
+
+    #[test]
+    fn phases_cover_every_chunk_once_at_any_thread_count() {
+        for threads in [1, 2, 3] {
+            in_pool(threads, || {
+                run(|team| {
+                    let mut v = vec![0usize; 10_000];
+                    for round in 1..=50 {
+                        team.for_each(
+                            &mut v,
+                            37,
+                            |c| even(10_000, 37, c),
+                            |_, lo, part| {
+                                for (k, x) in part.iter_mut().enumerate() {
+                                    *x += lo + k + round;
+                                }
+                            },
+                        );
+                    }
+                    let expected: Vec<usize> = (0..10_000).map(|i| 50 * i + 1275).collect();
+                    assert_eq!(v, expected, "{threads} threads");
+                });
+            });
+        }
+    }
+
+    #[test]
+    fn sums_are_bit_identical_at_any_thread_count() {
+        let x: Vec<f64> = (0..50_000)
+            .map(|i| ((i * 7919) % 1013) as f64 * 1e-3 - 0.4)
+            .collect();
+        let total = |threads| {
+            in_pool(threads, || {
+                run(|team| {
+                    let ours = team.dot(&x, &x);
+                    assert_eq!(ours.to_bits(), crate::math::dot(&x, &x).to_bits());
+                    ours.to_bits()
+                })
+            })
+        };
+        let one = total(1);
+        assert_eq!(one, total(2));
+        assert_eq!(one, total(4));
+    }
+
+    #[test]
+    fn a_team_without_free_helpers_still_finishes() {
+        // Both workers of a 2-thread pool run a team at once: each leader finds its helper's
+        // job not taken and must do its phases alone.
+        in_pool(2, || {
+            rayon::join(
+                || run(|team| team.sum(8, |c| c as f64)),
+                || run(|team| team.sum(8, |c| 2.0 * c as f64)),
+            )
+        });
+    }
+
+    #[test]
+    #[should_panic(expected = "overlaps")]
+    fn overlapping_ranges_are_refused() {
+        run(|team| {
+            let mut v = vec![0; 10];
+            team.for_each(&mut v, 2, |c| c * 3..c * 3 + 5, |_, _, _| {});
+        });
+    }
+}
