@@ -21,6 +21,9 @@ pub struct CellGrid<const D: usize> {
     sorted: Vec<u32>,
     /// Cell of each particle (`u32`: a grid of more cells would not fit in memory anyway).
     cell_of: Vec<u32>,
+    /// The positions in cell order, `sorted_positions[k] = positions[sorted[k]]`: the candidates
+    /// of a search are then read from a few contiguous runs ([`Self::for_each_run`]).
+    sorted_positions: Vec<Vector<D>>,
     counts: Vec<usize>,
 }
 
@@ -33,6 +36,7 @@ impl<const D: usize> Default for CellGrid<D> {
             cell_start: vec![0, 0],
             sorted: Vec::new(),
             cell_of: Vec::new(),
+            sorted_positions: Vec::new(),
             counts: Vec::new(),
         }
     }
@@ -76,6 +80,18 @@ impl<const D: usize> CellGrid<D> {
             self.sorted[self.counts[c]] = i as u32;
             self.counts[c] += 1;
         }
+        self.sorted_positions
+            .resize(positions.len(), Vector::<D>::zeros());
+        self.sorted_positions
+            .par_iter_mut()
+            .zip(self.sorted.par_iter())
+            .for_each(|(p, &k)| *p = positions[k as usize]);
+    }
+
+    /// The positions of the last build in cell order (`sorted()[k]` is at
+    /// `sorted_positions()[k]`).
+    pub fn sorted_positions(&self) -> &[Vector<D>] {
+        &self.sorted_positions
     }
 
     /// Particle indices in cell order (the order of the counting sort).
@@ -86,23 +102,43 @@ impl<const D: usize> CellGrid<D> {
     /// Calls `f(j)` for every particle in the 3^D cells around `point` (a superset of those
     /// within one cell size of it), in a fixed order.
     pub fn for_each_candidate<F: FnMut(usize)>(&self, point: &Vector<D>, mut f: F) {
+        self.for_each_run(point, |run| {
+            for &j in &self.sorted[run] {
+                f(j as usize);
+            }
+        });
+    }
+
+    /// Calls `f(run)` for the runs of [`Self::sorted`] (and [`Self::sorted_positions`]) that
+    /// hold the particles of the 3^D cells around `point`: the cells that differ only in the
+    /// first coordinate are consecutive in cell order, so 3^(D−1) runs cover them, in the order
+    /// of [`Self::for_each_candidate`].
+    pub fn for_each_run<F: FnMut(std::ops::Range<usize>)>(&self, point: &Vector<D>, mut f: F) {
         let base = cell_coords_signed(point, &self.origin, self.cell_size);
-        let n_offsets = 3usize.pow(D as u32);
-        'offsets: for k in 0..n_offsets {
+        let (x_lo, x_hi) = (
+            (base[0] - 1).max(0),
+            (base[0] + 1).min(self.dims[0] as i64 - 1),
+        );
+        if x_lo > x_hi {
+            return;
+        }
+        let n_rows = 3usize.pow(D as u32 - 1);
+        'rows: for k in 0..n_rows {
             let mut rem = k;
             let mut cell = [0usize; D];
-            for c in 0..D {
+            for c in 1..D {
                 let v = base[c] + (rem % 3) as i64 - 1;
                 rem /= 3;
                 if v < 0 || v >= self.dims[c] as i64 {
-                    continue 'offsets;
+                    continue 'rows;
                 }
                 cell[c] = v as usize;
             }
-            let idx = linear_index(&cell, &self.dims);
-            for &j in &self.sorted[self.cell_start[idx]..self.cell_start[idx + 1]] {
-                f(j as usize);
-            }
+            cell[0] = x_lo as usize;
+            let first = linear_index(&cell, &self.dims);
+            cell[0] = x_hi as usize;
+            let last = linear_index(&cell, &self.dims);
+            f(self.cell_start[first]..self.cell_start[last + 1]);
         }
     }
 }

@@ -3,7 +3,6 @@
 use super::CellGrid;
 use crate::kernel::Kernel;
 use crate::math::{accumulate, par_rows_mut, Real, Vector};
-use nalgebra::SVector;
 use rayon::prelude::*;
 use std::ops::Range;
 
@@ -140,9 +139,6 @@ pub struct NeighborList<const D: usize> {
     radius: Real,
     /// The kernel support `2h` of the last search [m]; `radius − support` is the skin.
     support: Real,
-    /// The positions of the last search, in f32 (the guard needs only a bound on the
-    /// displacement: see [`Self::evaluate`]).
-    anchor: Vec<SVector<f32, D>>,
     /// Searches [`Self::evaluate`] had to repeat because a particle moved too far.
     guard_searches: usize,
 }
@@ -152,26 +148,30 @@ impl<const D: usize> NeighborList<D> {
     pub fn build(&mut self, kernel: &Kernel<D>, positions: &[Vector<D>], radius: Real) {
         self.radius = radius;
         self.support = kernel.support();
-        self.anchor.clear();
-        self.anchor
-            .extend(positions.iter().map(|r| r.cast::<f32>()));
+        assert!(radius > 0.0, "neighbour search radius {radius} m");
         self.grid.build(positions, radius);
         let r2max = radius * radius;
         let grid = &self.grid;
-        // Pair counts into `offsets[1..]`, then summed in place into the row offsets.
+        // Pair counts into `offsets[1..]`, then summed in place into the row offsets. The
+        // candidates are read in runs of cell-ordered positions; `i` itself (at distance 0) is
+        // one of them.
+        let sorted = grid.sorted();
+        let at = grid.sorted_positions();
         self.offsets.clear();
         self.offsets.resize(positions.len() + 1, 0);
         self.offsets[1..]
             .par_iter_mut()
             .enumerate()
             .for_each(|(i, c)| {
+                let r_i = positions[i];
                 let mut n = 0;
-                grid.for_each_candidate(&positions[i], |j| {
-                    if j != i && (positions[i] - positions[j]).norm_squared() < r2max {
-                        n += 1;
-                    }
+                grid.for_each_run(&r_i, |run| {
+                    n += at[run]
+                        .iter()
+                        .filter(|r_j| (r_i - **r_j).norm_squared() < r2max)
+                        .count();
                 });
-                *c = n;
+                *c = n - 1;
             });
         accumulate(&mut self.offsets);
         let nnz = *self.offsets.last().unwrap_or(&0);
@@ -185,13 +185,16 @@ impl<const D: usize> NeighborList<D> {
             &mut self.values,
             &mut no_row_data(positions.len()),
             &|i, js, values, _| {
+                let r_i = positions[i];
                 let mut k = 0;
-                grid.for_each_candidate(&positions[i], |j| {
-                    let r_ij = positions[i] - positions[j];
-                    if j != i && r_ij.norm_squared() < r2max {
-                        js[k] = j as u32;
-                        values[k] = KernelValues::new(kernel, &r_ij);
-                        k += 1;
+                grid.for_each_run(&r_i, |run| {
+                    for (&j, r_j) in sorted[run.clone()].iter().zip(&at[run]) {
+                        let r_ij = r_i - r_j;
+                        if r_ij.norm_squared() < r2max && j as usize != i {
+                            js[k] = j;
+                            values[k] = KernelValues::new(kernel, &r_ij);
+                            k += 1;
+                        }
                     }
                 });
             },
@@ -203,16 +206,13 @@ impl<const D: usize> NeighborList<D> {
     /// could miss a pair within `2h`, so it is searched again at `positions` (same radius) and
     /// `true` is returned. The rows then change; callers evaluate before they read them.
     pub fn evaluate(&mut self, kernel: &Kernel<D>, positions: &[Vector<D>]) -> bool {
-        debug_assert_eq!(positions.len(), self.anchor.len());
-        // |r − r_search| ≤ |r − a| + |a − r_search|, and rounding to f32 moved each component
-        // of `a` by at most 2⁻²⁴ of itself: so the bound below never underestimates the move.
-        let moved = positions
+        debug_assert_eq!(positions.len(), self.grid.sorted().len());
+        // The grid keeps the positions of the search (in cell order): the largest move since.
+        let (sorted, searched) = (self.grid.sorted(), self.grid.sorted_positions());
+        let moved = sorted
             .par_iter()
-            .zip(self.anchor.par_iter())
-            .map(|(r, a)| {
-                let a = a.cast::<Real>();
-                (r - a).norm() + a.norm() * Real::from(f32::EPSILON)
-            })
+            .zip(searched.par_iter())
+            .map(|(&k, r)| (positions[k as usize] - r).norm())
             .reduce(|| 0.0, Real::max);
         let half_skin = 0.5 * (self.radius - self.support);
         if moved >= half_skin {
