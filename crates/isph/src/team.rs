@@ -322,6 +322,63 @@ impl Team {
         );
     }
 
+    /// `f(i, &mut out[i])` for every `i`, in one phase, and the sums of the `K` values each call
+    /// returns, over the blocks of [`Team::dot`] and added in block order: the same bits as
+    /// separate dot products of the values, without reading the vectors again.
+    pub fn rows_sum<T: Send, const K: usize>(
+        &self,
+        out: &mut [T],
+        f: impl Fn(usize, &mut T) -> [f64; K] + Sync,
+    ) -> [f64; K] {
+        let n = out.len();
+        let chunks = N_PARTIALS.div_ceil(BLOCKS_PER_CHUNK);
+        let partial: [[AtomicU64; K]; N_PARTIALS] =
+            std::array::from_fn(|_| std::array::from_fn(|_| AtomicU64::new(0)));
+        // Chunk c: the rows of its blocks (whole blocks, so each block's sum is one run).
+        let blocks = |c: usize| even(N_PARTIALS, chunks, c);
+        let rows = |c: usize| {
+            let b = blocks(c);
+            even(n, N_PARTIALS, b.start).start..even(n, N_PARTIALS, b.end - 1).end
+        };
+        self.for_each(out, chunks, rows, |c, lo, part| {
+            for k in blocks(c) {
+                let r = even(n, N_PARTIALS, k);
+                let mut sum = [-0.0; K];
+                for (i, o) in r.clone().zip(&mut part[r.start - lo..r.end - lo]) {
+                    for (s, v) in sum.iter_mut().zip(f(i, o)) {
+                        *s += v;
+                    }
+                }
+                for (p, s) in partial[k].iter().zip(sum) {
+                    p.store(s.to_bits(), Ordering::Relaxed);
+                }
+            }
+        });
+        std::array::from_fn(|q| {
+            partial
+                .iter()
+                .map(|p| f64::from_bits(p[q].load(Ordering::Relaxed)))
+                .sum()
+        })
+    }
+
+    /// [`Team::rows_sum`] over two slices of the same length.
+    pub fn rows2_sum<T: Send, U: Send, const K: usize>(
+        &self,
+        a: &mut [T],
+        b: &mut [U],
+        f: impl Fn(usize, &mut T, &mut U) -> [f64; K] + Sync,
+    ) -> [f64; K] {
+        assert_eq!(a.len(), b.len(), "Team::rows2_sum: lengths differ");
+        let b = SendPtr(b.as_mut_ptr());
+        self.rows_sum(a, |i, x| {
+            // SAFETY: `rows_sum` calls this once for each `i < a.len() = b.len()`, and `b` is
+            // borrowed mutably for the whole phase, so each element is handed out once.
+            let y = unsafe { &mut *b.get().add(i) };
+            f(i, x, y)
+        })
+    }
+
     /// `f(i, &mut a[i], &mut b[i])` for every `i`, in chunks of [`ROW_CHUNK`] (one phase).
     pub fn rows2<T: Send, U: Send>(
         &self,
@@ -433,6 +490,36 @@ mod tests {
         let one = total(1);
         assert_eq!(one, total(2));
         assert_eq!(one, total(4));
+    }
+
+    #[test]
+    fn fused_sums_equal_separate_dots_bit_for_bit() {
+        for n in [5, 1000, 30_011] {
+            let x: Vec<f64> = (0..n)
+                .map(|i| ((i * 7919) % 1013) as f64 * 1e-3 - 0.4)
+                .collect();
+            for threads in [1, 2, 3] {
+                in_pool(threads, || {
+                    run(|team| {
+                        let mut y = vec![0.0; n];
+                        let mut z = vec![0.0; n];
+                        let [xy, yy] = team.rows_sum(&mut y, |i, y| {
+                            *y = 3.0 * x[i] - 0.1;
+                            [x[i] * *y, *y * *y]
+                        });
+                        assert_eq!(xy.to_bits(), crate::math::dot(&x, &y).to_bits());
+                        assert_eq!(yy.to_bits(), crate::math::dot(&y, &y).to_bits());
+                        let [zz] = team.rows2_sum(&mut y, &mut z, |i, y, z| {
+                            *y += 1.0;
+                            *z = x[i] * *y;
+                            [*z * *z]
+                        });
+                        assert_eq!(zz.to_bits(), crate::math::dot(&z, &z).to_bits());
+                        assert!(y.iter().zip(&x).all(|(y, x)| *y == 3.0 * x - 0.1 + 1.0));
+                    });
+                });
+            }
+        }
     }
 
     #[test]

@@ -27,8 +27,10 @@
 //!     rᵢ = s − ωᵢ t
 //! ```
 //!
-//! One iteration costs two products with `A`, two with `K⁻¹`, seven reductions and three fused
-//! vector updates. The solve stops when `‖b − A x‖₂ ≤ max(rel_tol ‖b‖₂, abs_tol)`; the recurrence
+//! One iteration costs two products with `A`, two with `K⁻¹`, seven reductions and three
+//! vector updates; the reductions other than `ρ` are summed in the pass of the product or
+//! update that makes their vectors ([`Team::rows_sum`]), and a half step that converges skips
+//! `ŝ = K⁻¹ s`. The solve stops when `‖b − A x‖₂ ≤ max(rel_tol ‖b‖₂, abs_tol)`; the recurrence
 //! residual `rᵢ` (or `s`) only triggers the test, which is always confirmed on the true residual
 //! `b − A x` recomputed from `x` (the two drift apart in finite precision).
 //!
@@ -464,10 +466,13 @@ impl BiCgStab {
             first = false;
             rho_prev = rho;
 
-            // vᵢ = A p̂, α = ρᵢ / (r̂, vᵢ)
-            a.mul_vec_in(team, &self.phat, &mut self.v);
-            let r_hat_v = team.dot(&self.r_hat, &self.v);
-            let v_norm = team.norm(&self.v);
+            // vᵢ = A p̂, α = ρᵢ / (r̂, vᵢ); both sums in the product's pass.
+            let (phat, r_hat) = (&self.phat, &self.r_hat);
+            let [r_hat_v, v_v] = team.rows_sum(&mut self.v, |i, v| {
+                *v = a.row_dot(i, phat);
+                [r_hat[i] * *v, *v * *v]
+            });
+            let v_norm = v_v.sqrt();
             if !(r_hat_v.is_finite() && v_norm.is_finite()) {
                 return Err(SolveError::NonFinite { iterations: it });
             }
@@ -476,34 +481,43 @@ impl BiCgStab {
             }
             alpha = rho / r_hat_v;
 
-            // s = rᵢ₋₁ − α vᵢ (into r), ŝ = K⁻¹ s
+            // s = rᵢ₋₁ − α vᵢ (into r) and ‖s‖ in one pass (Jacobi: ŝ = K⁻¹ s too)
             let v = &self.v;
-            if amg {
-                team.rows(&mut self.r, |i, r| *r -= alpha * v[i]);
-                self.amg.apply(team, a, &self.r, &mut self.shat);
+            let [s_s] = if amg {
+                team.rows_sum(&mut self.r, |i, r| {
+                    *r -= alpha * v[i];
+                    [*r * *r]
+                })
             } else {
                 let d = &self.diag_inv;
-                team.rows2(&mut self.r, &mut self.shat, |i, r, sh| {
+                team.rows2_sum(&mut self.r, &mut self.shat, |i, r, sh| {
                     *r -= alpha * v[i];
                     *sh = d[i] * *r;
-                });
-            }
+                    [*r * *r]
+                })
+            };
             it += 1;
-            let s_norm = team.norm(&self.r);
+            let s_norm = s_s.sqrt();
             if !s_norm.is_finite() {
                 return Err(SolveError::NonFinite { iterations: it });
             }
             if s_norm <= target {
-                // Converged at the half step: xᵢ = xᵢ₋₁ + α p̂.
+                // Converged at the half step: xᵢ = xᵢ₋₁ + α p̂ (and no ŝ needed).
                 let phat = &self.phat;
                 team.rows(x, |i, x| *x += alpha * phat[i]);
                 check_true_residual!();
             }
+            if amg {
+                // ŝ = K⁻¹ s
+                self.amg.apply(team, a, &self.r, &mut self.shat);
+            }
 
-            // t = A ŝ, ωᵢ = (t, s) / (t, t)
-            a.mul_vec_in(team, &self.shat, &mut self.t);
-            let tt = team.dot(&self.t, &self.t);
-            let ts = team.dot(&self.t, &self.r);
+            // t = A ŝ, ωᵢ = (t, s) / (t, t); both sums in the product's pass.
+            let (shat, s) = (&self.shat, &self.r);
+            let [tt, ts] = team.rows_sum(&mut self.t, |i, t| {
+                *t = a.row_dot(i, shat);
+                [*t * *t, *t * s[i]]
+            });
             if !(tt.is_finite() && ts.is_finite()) {
                 return Err(SolveError::NonFinite { iterations: it });
             }
@@ -517,11 +531,12 @@ impl BiCgStab {
 
             // xᵢ = xᵢ₋₁ + α p̂ + ωᵢ ŝ, rᵢ = s − ωᵢ t
             let (phat, shat, t) = (&self.phat, &self.shat, &self.t);
-            team.rows2(x, &mut self.r, |i, x, r| {
+            let [r_r] = team.rows2_sum(x, &mut self.r, |i, x, r| {
                 *x += alpha * phat[i] + omega * shat[i];
                 *r -= omega * t[i];
+                [*r * *r]
             });
-            r_norm = team.norm(&self.r);
+            r_norm = r_r.sqrt();
             if !r_norm.is_finite() {
                 return Err(SolveError::NonFinite { iterations: it });
             }
