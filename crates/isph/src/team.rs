@@ -12,9 +12,10 @@
 //! **How it works.** [`run`] starts `rayon::current_num_threads() − 1` helpers through
 //! `rayon::join` (nothing is allocated) and runs the caller's closure, the *leader*, on the
 //! calling thread. The leader drives the control flow; each parallel phase
-//! ([`Team::for_each`], [`Team::sum`], …) is a number of chunks, published to the helpers and
-//! claimed one at a time by whoever is free, the leader included. The leader goes on when
-//! every chunk is done. A helper that never gets a thread (all workers busy) is not waited
+//! ([`Team::for_each`], [`Team::sum`], …) is a number of chunks, published to the helpers.
+//! Each member (the leader is one) first claims its own share of the chunks, the same share
+//! in every phase so that its rows stay in its core's cache, then any chunk still unclaimed.
+//! The leader goes on when every chunk is done. A helper that never gets a thread (all workers busy) is not waited
 //! for: the leader then does every chunk itself, so a team cannot deadlock, and when the leader
 //! returns, a late helper finds the team closed and returns at once.
 //!
@@ -41,8 +42,8 @@ use std::sync::atomic::{AtomicBool, AtomicPtr, AtomicU64, AtomicUsize, Ordering}
 
 use crate::math::N_PARTIALS;
 
-/// Most chunks of one phase (the claim word keeps the count and the next chunk in 20 bits each).
-pub const MAX_CHUNKS: usize = (1 << 20) - 1;
+/// Most chunks of one phase (one claim stamp each).
+pub const MAX_CHUNKS: usize = 256;
 
 /// Most blocks of one [`Team::sum`].
 pub const MAX_SUM_BLOCKS: usize = 256;
@@ -51,33 +52,43 @@ pub const MAX_SUM_BLOCKS: usize = 256;
 /// about 50 ns; a block of a 25 k-element dot takes about 100 ns).
 const BLOCKS_PER_CHUNK: usize = 8;
 
-/// Elements of one chunk of [`Team::rows`]: 25 k unknowns make 13 chunks, so two threads
-/// balance to within one chunk (about 8 % of a product), while a claim costs under 1 % of it.
-pub const ROW_CHUNK: usize = 2048;
+/// Fewest elements in a chunk of [`Team::rows`] (a claim costs about as much as 50 rows).
+pub const MIN_ROW_CHUNK: usize = 512;
+
+/// Chunks per thread of [`Team::rows`]: a multiple of the threads, so that equal chunks share
+/// out evenly (13 chunks of 2048 rows made one of two threads do 7 at 25 k unknowns, 4 of 7 at
+/// 13.5 k), and more than one, so that a thread held up by the machine is made up for.
+const CHUNKS_PER_THREAD: usize = 4;
 
 /// Spins of a waiting thread before it starts yielding its core (roughly 10–50 µs).
 const SPINS_BEFORE_YIELD: u32 = 1 << 14;
 
-/// The claim word: phase (24 bits) | chunk count (20) | next unclaimed chunk (20).
-fn pack(phase: u64, count: usize, next: usize) -> u64 {
-    (phase << 40) | ((count as u64) << 20) | next as u64
+/// The phase word: phase number (44 bits) | chunk count (20 bits).
+fn pack(phase: u64, count: usize) -> u64 {
+    (phase << 20) | count as u64
 }
 
-fn unpack(w: u64) -> (u64, usize, usize) {
-    (
-        w >> 40,
-        ((w >> 20) & MAX_CHUNKS as u64) as usize,
-        (w & MAX_CHUNKS as u64) as usize,
-    )
+fn unpack(w: u64) -> (u64, usize) {
+    (w >> 20, (w & ((1 << 20) - 1)) as usize)
 }
+
+/// The phase that last claimed a chunk, alone on its cache line (the threads claim their own
+/// chunks without disturbing each other).
+#[repr(align(64))]
+struct Stamp(AtomicU64);
 
 /// The work of a phase, `f(chunk)`.
 type Job<'a> = &'a (dyn Fn(usize) + Sync);
 
 /// A running team (see the module documentation). Handed to the leader's closure by [`run`].
 pub struct Team {
-    claim: AtomicU64,
+    /// The current phase and its chunk count ([`pack`]).
+    phase: AtomicU64,
+    /// Chunk `c` is claimed in phase `p` by raising `stamps[c]` from below `p` to `p`.
+    stamps: [Stamp; MAX_CHUNKS],
     done: AtomicUsize,
+    /// Member numbers handed to the helpers as they start (the leader is 0).
+    joined: AtomicUsize,
     /// The current phase's [`Job`]: the address of the leader's stack slot that holds it, set
     /// before the phase's chunks become claimable and valid until they are all done.
     job: AtomicPtr<()>,
@@ -92,8 +103,10 @@ pub struct Team {
 /// Outside a pool of several threads the leader runs alone (every phase on the calling thread).
 pub fn run<R: Send>(leader: impl FnOnce(&Team) -> R + Send) -> R {
     let team = Team {
-        claim: AtomicU64::new(pack(0, 0, 0)),
+        phase: AtomicU64::new(pack(0, 0)),
+        stamps: std::array::from_fn(|_| Stamp(AtomicU64::new(0))),
         done: AtomicUsize::new(0),
+        joined: AtomicUsize::new(1),
         job: AtomicPtr::new(std::ptr::null_mut()),
         closed: AtomicBool::new(false),
         poisoned: AtomicBool::new(false),
@@ -143,37 +156,62 @@ impl Team {
         self.size
     }
 
-    /// A helper: claims and runs chunks of each phase until the leader closes the team.
+    /// Chunks of an element-wise phase over `n` elements: [`CHUNKS_PER_THREAD`] per thread, of
+    /// at least [`MIN_ROW_CHUNK`] elements. Only the work split depends on the threads: each
+    /// element is computed by one chunk, alone.
+    pub fn row_chunks(&self, n: usize) -> usize {
+        (n / MIN_ROW_CHUNK).clamp(1, CHUNKS_PER_THREAD * self.size)
+    }
+
+    /// A helper: runs chunks of each phase until the leader closes the team.
     fn help(&self) {
+        let member = self.joined.fetch_add(1, Ordering::Relaxed);
         let mut spins = 0;
+        let mut seen = 0;
         loop {
             if self.closed.load(Ordering::Acquire) {
                 return;
             }
-            let w = self.claim.load(Ordering::Acquire);
-            let (_, count, next) = unpack(w);
-            if next >= count {
+            let (phase, count) = unpack(self.phase.load(Ordering::Acquire));
+            if phase == seen {
                 backoff(&mut spins);
                 continue;
             }
-            // Loaded after the phase's claim word, so it is this phase's job or a later one's;
-            // a successful claim of chunk `next` proves the phase is not over, so it is this
-            // phase's, and its slot stays valid until the chunk is counted done.
-            let job = self.job.load(Ordering::Acquire);
-            if self
-                .claim
-                .compare_exchange_weak(w, w + 1, Ordering::AcqRel, Ordering::Relaxed)
-                .is_err()
-            {
-                continue;
-            }
+            seen = phase;
             spins = 0;
-            // SAFETY: see above; the leader's slot holds a `Job` until `done` reaches the count.
-            let job = unsafe { *(job as *const Job<'_>) };
-            if catch_unwind(AssertUnwindSafe(|| job(next))).is_err() {
-                self.poisoned.store(true, Ordering::Release);
+            // Loaded after the phase word, so it is this phase's job or a later one's; a chunk
+            // of this phase that is still unclaimed proves the phase is not over, so it is this
+            // phase's, and its slot stays valid until that chunk is counted done.
+            let job = self.job.load(Ordering::Acquire);
+            self.work(member, phase, count, &|c| {
+                // SAFETY: see above; the leader's slot holds a `Job` until `done` reaches the
+                // count, which waits for this chunk.
+                let job = unsafe { *(job as *const Job<'_>) };
+                if catch_unwind(AssertUnwindSafe(|| job(c))).is_err() {
+                    self.poisoned.store(true, Ordering::Release);
+                }
+            });
+        }
+    }
+
+    /// Claims and runs chunks of `phase` (`count` of them) for `member`: first its own share,
+    /// `member`'s `1/size` of the chunks in order (the same rows every phase, so each thread
+    /// keeps finding its rows of the matrix and the vectors in its own cache), then whatever
+    /// another member has not claimed (a helper that is late or absent).
+    fn work(&self, member: usize, phase: u64, count: usize, run: &dyn Fn(usize)) {
+        let first = member * count / self.size;
+        for k in 0..count {
+            let c = (first + k) % count;
+            let stamp = &self.stamps[c].0;
+            let old = stamp.load(Ordering::Relaxed);
+            if old < phase
+                && stamp
+                    .compare_exchange(old, phase, Ordering::AcqRel, Ordering::Relaxed)
+                    .is_ok()
+            {
+                run(c);
+                self.done.fetch_add(1, Ordering::AcqRel);
             }
-            self.done.fetch_add(1, Ordering::AcqRel);
         }
     }
 
@@ -188,35 +226,23 @@ impl Team {
             (0..chunks).for_each(f);
             return;
         }
-        let (phase, _, _) = unpack(self.claim.load(Ordering::Relaxed));
-        let phase = (phase + 1) & ((1 << 24) - 1);
-        // The slot lives on this frame, which outlives every chunk of the phase (the loop
-        // below waits for all of them).
+        let (phase, _) = unpack(self.phase.load(Ordering::Relaxed));
+        let phase = phase + 1;
+        // The slot lives on this frame, which outlives every chunk of the phase (the wait
+        // below is for all of them).
         let slot: Job<'_> = f;
         self.job
             .store(&slot as *const Job<'_> as *mut (), Ordering::Release);
         self.done.store(0, Ordering::Relaxed);
-        self.claim.store(pack(phase, chunks, 0), Ordering::Release);
+        self.phase.store(pack(phase, chunks), Ordering::Release);
+        // A panic must not unwind this frame while helpers may still run chunks that borrow
+        // it: it is passed on once the phase is over.
+        self.work(0, phase, chunks, &|c| {
+            if catch_unwind(AssertUnwindSafe(|| f(c))).is_err() {
+                self.poisoned.store(true, Ordering::Release);
+            }
+        });
         let mut spins = 0;
-        loop {
-            let w = self.claim.load(Ordering::Acquire);
-            let (_, _, next) = unpack(w);
-            if next >= chunks {
-                break;
-            }
-            if self
-                .claim
-                .compare_exchange_weak(w, w + 1, Ordering::AcqRel, Ordering::Relaxed)
-                .is_ok()
-            {
-                // A panic must not unwind this frame while helpers may still run chunks that
-                // borrow it: it is passed on once the phase is over.
-                if catch_unwind(AssertUnwindSafe(|| f(next))).is_err() {
-                    self.poisoned.store(true, Ordering::Release);
-                }
-                self.done.fetch_add(1, Ordering::AcqRel);
-            }
-        }
         while self.done.load(Ordering::Acquire) < chunks {
             backoff(&mut spins);
         }
@@ -306,10 +332,10 @@ impl Team {
         self.dot(a, a).sqrt()
     }
 
-    /// `f(i, &mut out[i])` for every `i`, in chunks of [`ROW_CHUNK`] elements (one phase).
+    /// `f(i, &mut out[i])` for every `i`, in one phase of [`Team::row_chunks`] equal chunks.
     pub fn rows<T: Send>(&self, out: &mut [T], f: impl Fn(usize, &mut T) + Sync) {
         let n = out.len();
-        let parts = n.div_ceil(ROW_CHUNK);
+        let parts = self.row_chunks(n);
         self.for_each(
             out,
             parts,
@@ -379,7 +405,7 @@ impl Team {
         })
     }
 
-    /// `f(i, &mut a[i], &mut b[i])` for every `i`, in chunks of [`ROW_CHUNK`] (one phase).
+    /// `f(i, &mut a[i], &mut b[i])` for every `i`, in one phase of [`Team::row_chunks`] chunks.
     pub fn rows2<T: Send, U: Send>(
         &self,
         a: &mut [T],
@@ -388,7 +414,7 @@ impl Team {
     ) {
         assert_eq!(a.len(), b.len(), "Team::rows2: lengths differ");
         let n = a.len();
-        let parts = n.div_ceil(ROW_CHUNK);
+        let parts = self.row_chunks(n);
         self.for_each2(
             a,
             b,
