@@ -561,6 +561,17 @@ mod tests {
     }
 
     #[test]
+    #[should_panic(expected = "a team chunk panicked")]
+    fn a_panicking_chunk_is_passed_on_after_its_phase() {
+        in_pool(2, || {
+            run(|team| {
+                let mut v = vec![0u8; 8 * MIN_ROW_CHUNK];
+                team.rows(&mut v, |i, _| assert!(i != 3 * MIN_ROW_CHUNK, "row {i}"));
+            })
+        });
+    }
+
+    #[test]
     #[should_panic(expected = "overlaps")]
     fn overlapping_ranges_are_refused() {
         run(|team| {

@@ -7,6 +7,7 @@
 //! domain decomposition (MPI halos), which no crate provides.
 
 use crate::math::{Real, Vector};
+use nalgebra::SVector;
 use rayon::prelude::*;
 
 /// Particles binned into cubic cells of edge `cell_size` covering their bounding box.
@@ -21,9 +22,10 @@ pub struct CellGrid<const D: usize> {
     sorted: Vec<u32>,
     /// Cell of each particle (`u32`: a grid of more cells would not fit in memory anyway).
     cell_of: Vec<u32>,
-    /// The positions in cell order, `sorted_positions[k] = positions[sorted[k]]`: the candidates
-    /// of a search are then read from a few contiguous runs ([`Self::for_each_run`]).
-    sorted_positions: Vec<Vector<D>>,
+    /// The positions in cell order, rounded to f32: `sorted_positions[k]` is
+    /// `positions[sorted[k]]`. A search reads its candidates from a few contiguous runs of them
+    /// ([`Self::for_each_run`]); 8 bytes a particle in 2D (issue 5 keeps a particle under 1 KiB).
+    sorted_positions: Vec<SVector<f32, D>>,
     counts: Vec<usize>,
 }
 
@@ -81,16 +83,16 @@ impl<const D: usize> CellGrid<D> {
             self.counts[c] += 1;
         }
         self.sorted_positions
-            .resize(positions.len(), Vector::<D>::zeros());
+            .resize(positions.len(), SVector::<f32, D>::zeros());
         self.sorted_positions
             .par_iter_mut()
             .zip(self.sorted.par_iter())
-            .for_each(|(p, &k)| *p = positions[k as usize]);
+            .for_each(|(p, &k)| *p = positions[k as usize].cast::<f32>());
     }
 
-    /// The positions of the last build in cell order (`sorted()[k]` is at
+    /// The positions of the last build in cell order, rounded to f32 (`sorted()[k]` was at
     /// `sorted_positions()[k]`).
-    pub fn sorted_positions(&self) -> &[Vector<D>] {
+    pub fn sorted_positions(&self) -> &[SVector<f32, D>] {
         &self.sorted_positions
     }
 

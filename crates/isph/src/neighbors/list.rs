@@ -153,8 +153,10 @@ impl<const D: usize> NeighborList<D> {
         let r2max = radius * radius;
         let grid = &self.grid;
         // Pair counts into `offsets[1..]`, then summed in place into the row offsets. The
-        // candidates are read in runs of cell-ordered positions; `i` itself (at distance 0) is
-        // one of them.
+        // candidates are read in runs of the grid's cell-ordered f32 positions `a`, and a pair
+        // is one when `|a_i − a_j| < radius` (in f64, on the rounded positions: the same test
+        // both ways, and the one the guard of `evaluate` is measured against); `i` itself, at
+        // distance 0, is one of the candidates.
         let sorted = grid.sorted();
         let at = grid.sorted_positions();
         self.offsets.clear();
@@ -163,12 +165,12 @@ impl<const D: usize> NeighborList<D> {
             .par_iter_mut()
             .enumerate()
             .for_each(|(i, c)| {
-                let r_i = positions[i];
+                let a_i = rounded(&positions[i]);
                 let mut n = 0;
-                grid.for_each_run(&r_i, |run| {
+                grid.for_each_run(&positions[i], |run| {
                     n += at[run]
                         .iter()
-                        .filter(|r_j| (r_i - **r_j).norm_squared() < r2max)
+                        .filter(|a_j| (a_i - a_j.cast::<Real>()).norm_squared() < r2max)
                         .count();
                 });
                 *c = n - 1;
@@ -185,12 +187,12 @@ impl<const D: usize> NeighborList<D> {
             &mut self.values,
             &mut no_row_data(positions.len()),
             &|i, js, values, _| {
-                let r_i = positions[i];
+                let a_i = rounded(&positions[i]);
                 let mut k = 0;
-                grid.for_each_run(&r_i, |run| {
-                    for (&j, r_j) in sorted[run.clone()].iter().zip(&at[run]) {
-                        let r_ij = r_i - r_j;
-                        if r_ij.norm_squared() < r2max && j as usize != i {
+                grid.for_each_run(&positions[i], |run| {
+                    for (&j, a_j) in sorted[run.clone()].iter().zip(&at[run]) {
+                        if (a_i - a_j.cast::<Real>()).norm_squared() < r2max && j as usize != i {
+                            let r_ij = positions[i] - positions[j as usize];
                             js[k] = j;
                             values[k] = KernelValues::new(kernel, &r_ij);
                             k += 1;
@@ -207,12 +209,14 @@ impl<const D: usize> NeighborList<D> {
     /// `true` is returned. The rows then change; callers evaluate before they read them.
     pub fn evaluate(&mut self, kernel: &Kernel<D>, positions: &[Vector<D>]) -> bool {
         debug_assert_eq!(positions.len(), self.grid.sorted().len());
-        // The grid keeps the positions of the search (in cell order): the largest move since.
+        // The largest move since the search, from the rounded positions `a` the search tested:
+        // two particles within 2h now were within 2h + |r_i − a_i| + |r_j − a_j| of each other
+        // there, under the radius while every move is under half the skin.
         let (sorted, searched) = (self.grid.sorted(), self.grid.sorted_positions());
         let moved = sorted
             .par_iter()
             .zip(searched.par_iter())
-            .map(|(&k, r)| (positions[k as usize] - r).norm())
+            .map(|(&k, a)| (positions[k as usize] - a.cast::<Real>()).norm())
             .reduce(|| 0.0, Real::max);
         let half_skin = 0.5 * (self.radius - self.support);
         if moved >= half_skin {
@@ -294,6 +298,11 @@ impl<const D: usize> NeighborList<D> {
                 .map(|&k| k - range.start as u32),
         );
     }
+}
+
+/// `r` rounded to f32, as the grid stores it, back in f64 (exactly).
+fn rounded<const D: usize>(r: &Vector<D>) -> Vector<D> {
+    r.cast::<f32>().cast::<Real>()
 }
 
 /// The per-row slice [`par_rows_mut`] hands out, for the list's rows that need none: `()` takes
