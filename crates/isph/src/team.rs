@@ -15,15 +15,15 @@
 //! ([`Team::for_each`], [`Team::sum`], …) is a number of chunks, published to the helpers.
 //! Each member (the leader is one) first claims its own share of the chunks, the same share
 //! in every phase so that its rows stay in its core's cache, then any chunk still unclaimed.
-//! The leader goes on when every chunk is done. A helper that never gets a thread (all workers busy) is not waited
-//! for: the leader then does every chunk itself, so a team cannot deadlock, and when the leader
-//! returns, a late helper finds the team closed and returns at once.
+//! The leader goes on when every chunk is done. A helper that never gets a thread (all workers
+//! busy) is not waited for: the leader then does every chunk itself, so a team cannot
+//! deadlock, and when the leader returns, a late helper finds the team closed and returns at
+//! once.
 //!
 //! **Determinism.** A phase's chunks are fixed by the caller from the problem alone (rows,
 //! blocks), never from the threads, and each chunk writes only its own outputs; [`Team::sum`]
-//! adds the chunks' partial sums in chunk order. So the results are the same whichever thread
-//! runs a chunk, at any thread count.
-//
+//! and [`Team::rows_sum`] add fixed blocks' partial sums in block order. So the results are
+//! the same whichever thread runs a chunk, at any thread count.
 //
 // The one module of the library with `unsafe` code (the workspace denies it elsewhere): handing
 // the leader's per-phase closure to threads that outlive no phase, and disjoint parts of one
@@ -48,9 +48,10 @@ pub const MAX_CHUNKS: usize = 256;
 /// Most blocks of one [`Team::sum`].
 pub const MAX_SUM_BLOCKS: usize = 256;
 
-/// Blocks of a [`Team::sum`] claimed at once (a claim is an atomic operation on a shared word,
-/// about 50 ns; a block of a 25 k-element dot takes about 100 ns).
-const BLOCKS_PER_CHUNK: usize = 8;
+/// Blocks of a [`Team::sum`] or [`Team::rows_sum`] claimed at once (a claim is an atomic
+/// compare-exchange, about 50 ns when the other thread has the line; a block of a 25 k-element
+/// dot takes about 100 ns).
+pub const BLOCKS_PER_CHUNK: usize = 8;
 
 /// Fewest elements in a chunk of [`Team::rows`] (a claim costs about as much as 50 rows).
 pub const MIN_ROW_CHUNK: usize = 512;
@@ -58,7 +59,7 @@ pub const MIN_ROW_CHUNK: usize = 512;
 /// Chunks per thread of [`Team::rows`]: a multiple of the threads, so that equal chunks share
 /// out evenly (13 chunks of 2048 rows made one of two threads do 7 at 25 k unknowns, 4 of 7 at
 /// 13.5 k), and more than one, so that a thread held up by the machine is made up for.
-const CHUNKS_PER_THREAD: usize = 4;
+pub const CHUNKS_PER_THREAD: usize = 4;
 
 /// Spins of a waiting thread before it starts yielding its core (roughly 10–50 µs).
 const SPINS_BEFORE_YIELD: u32 = 1 << 14;
@@ -94,7 +95,7 @@ pub struct Team {
     job: AtomicPtr<()>,
     /// Set by the leader when it returns: helpers leave.
     closed: AtomicBool,
-    /// A chunk panicked on a helper.
+    /// A chunk panicked (its phase then panics once every chunk is done).
     poisoned: AtomicBool,
     size: usize,
 }
@@ -114,7 +115,7 @@ pub fn run<R: Send>(leader: impl FnOnce(&Team) -> R + Send) -> R {
     };
     let result = with_helpers(&team, team.size - 1, leader);
     if team.poisoned.load(Ordering::Acquire) {
-        panic!("a team chunk panicked on a helper thread");
+        panic!("a team chunk panicked");
     }
     result
 }
