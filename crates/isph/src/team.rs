@@ -265,38 +265,39 @@ impl Team {
         bounds: impl Fn(usize) -> Range<usize> + Sync,
         f: impl Fn(usize, usize, &mut [T]) + Sync,
     ) {
-        check_ranges(out.len(), parts, &bounds);
-        let base = SendPtr(out.as_mut_ptr());
-        self.phase(parts, &|c| {
-            let r = bounds(c);
-            // SAFETY: the ranges are disjoint and inside `out` (checked above), each chunk is
-            // run exactly once, and `out` is borrowed mutably for the whole phase.
-            let part = unsafe { std::slice::from_raw_parts_mut(base.get().add(r.start), r.len()) };
-            f(c, r.start, part);
+        let mut none = no_data(out.len());
+        self.for_each2(out, &mut none, parts, bounds, |c, lo, part, _| {
+            f(c, lo, part)
         });
     }
 
-    /// [`Team::for_each`] over two slices cut at the same ranges.
+    /// [`Team::for_each`] over two slices cut at the same ranges: `f(c, range_start, a_part,
+    /// b_part)`.
+    ///
+    /// # Panics
+    /// If the ranges are not increasing and disjoint or leave either slice.
     pub fn for_each2<T: Send, U: Send>(
         &self,
-        out: &mut [T],
-        other: &mut [U],
+        a: &mut [T],
+        b: &mut [U],
         parts: usize,
         bounds: impl Fn(usize) -> Range<usize> + Sync,
-        f: impl Fn(usize, &mut [T], &mut [U]) + Sync,
+        f: impl Fn(usize, usize, &mut [T], &mut [U]) + Sync,
     ) {
-        check_ranges(out.len().min(other.len()), parts, &bounds);
-        let (a, b) = (SendPtr(out.as_mut_ptr()), SendPtr(other.as_mut_ptr()));
+        check_ranges(a.len().min(b.len()), parts, &bounds);
+        let (pa, pb) = (SendPtr(a.as_mut_ptr()), SendPtr(b.as_mut_ptr()));
         self.phase(parts, &|c| {
             let r = bounds(c);
-            // SAFETY: as in `for_each`, for both slices.
-            let (pa, pb) = unsafe {
+            // SAFETY: the ranges are disjoint and inside both slices (checked above), each
+            // chunk is run exactly once, and both slices are borrowed mutably for the whole
+            // phase.
+            let (part_a, part_b) = unsafe {
                 (
-                    std::slice::from_raw_parts_mut(a.get().add(r.start), r.len()),
-                    std::slice::from_raw_parts_mut(b.get().add(r.start), r.len()),
+                    std::slice::from_raw_parts_mut(pa.get().add(r.start), r.len()),
+                    std::slice::from_raw_parts_mut(pb.get().add(r.start), r.len()),
                 )
             };
-            f(r.start, pa, pb);
+            f(c, r.start, part_a, part_b);
         });
     }
 
@@ -335,18 +336,8 @@ impl Team {
 
     /// `f(i, &mut out[i])` for every `i`, in one phase of [`Team::row_chunks`] equal chunks.
     pub fn rows<T: Send>(&self, out: &mut [T], f: impl Fn(usize, &mut T) + Sync) {
-        let n = out.len();
-        let parts = self.row_chunks(n);
-        self.for_each(
-            out,
-            parts,
-            |c| even(n, parts, c),
-            |_, lo, part| {
-                for (k, o) in part.iter_mut().enumerate() {
-                    f(lo + k, o);
-                }
-            },
-        );
+        let mut none = no_data(out.len());
+        self.rows2(out, &mut none, |i, o, _| f(i, o));
     }
 
     /// `f(i, &mut out[i])` for every `i`, in one phase, and the sums of the `K` values each call
@@ -357,7 +348,19 @@ impl Team {
         out: &mut [T],
         f: impl Fn(usize, &mut T) -> [f64; K] + Sync,
     ) -> [f64; K] {
-        let n = out.len();
+        let mut none = no_data(out.len());
+        self.rows2_sum(out, &mut none, |i, o, _| f(i, o))
+    }
+
+    /// [`Team::rows_sum`] over two slices of the same length: `f(i, &mut a[i], &mut b[i])`.
+    pub fn rows2_sum<T: Send, U: Send, const K: usize>(
+        &self,
+        a: &mut [T],
+        b: &mut [U],
+        f: impl Fn(usize, &mut T, &mut U) -> [f64; K] + Sync,
+    ) -> [f64; K] {
+        assert_eq!(a.len(), b.len(), "Team::rows2_sum: lengths differ");
+        let n = a.len();
         let chunks = N_PARTIALS.div_ceil(BLOCKS_PER_CHUNK);
         let partial: [[AtomicU64; K]; N_PARTIALS] =
             std::array::from_fn(|_| std::array::from_fn(|_| AtomicU64::new(0)));
@@ -367,12 +370,13 @@ impl Team {
             let b = blocks(c);
             even(n, N_PARTIALS, b.start).start..even(n, N_PARTIALS, b.end - 1).end
         };
-        self.for_each(out, chunks, rows, |c, lo, part| {
+        self.for_each2(a, b, chunks, rows, |c, lo, part_a, part_b| {
             for k in blocks(c) {
                 let r = even(n, N_PARTIALS, k);
+                let local = r.start - lo..r.end - lo;
                 let mut sum = [-0.0; K];
-                for (i, o) in r.clone().zip(&mut part[r.start - lo..r.end - lo]) {
-                    for (s, v) in sum.iter_mut().zip(f(i, o)) {
+                for ((i, x), y) in r.zip(&mut part_a[local.clone()]).zip(&mut part_b[local]) {
+                    for (s, v) in sum.iter_mut().zip(f(i, x, y)) {
                         *s += v;
                     }
                 }
@@ -386,23 +390,6 @@ impl Team {
                 .iter()
                 .map(|p| f64::from_bits(p[q].load(Ordering::Relaxed)))
                 .sum()
-        })
-    }
-
-    /// [`Team::rows_sum`] over two slices of the same length.
-    pub fn rows2_sum<T: Send, U: Send, const K: usize>(
-        &self,
-        a: &mut [T],
-        b: &mut [U],
-        f: impl Fn(usize, &mut T, &mut U) -> [f64; K] + Sync,
-    ) -> [f64; K] {
-        assert_eq!(a.len(), b.len(), "Team::rows2_sum: lengths differ");
-        let b = SendPtr(b.as_mut_ptr());
-        self.rows_sum(a, |i, x| {
-            // SAFETY: `rows_sum` calls this once for each `i < a.len() = b.len()`, and `b` is
-            // borrowed mutably for the whole phase, so each element is handed out once.
-            let y = unsafe { &mut *b.get().add(i) };
-            f(i, x, y)
         })
     }
 
@@ -421,13 +408,18 @@ impl Team {
             b,
             parts,
             |c| even(n, parts, c),
-            |lo, pa, pb| {
+            |_, lo, pa, pb| {
                 for (k, (x, y)) in pa.iter_mut().zip(pb.iter_mut()).enumerate() {
                     f(lo + k, x, y);
                 }
             },
         );
     }
+}
+
+/// A slice of `()` to pair with a single output (`()` takes no memory: nothing is allocated).
+fn no_data(n: usize) -> Vec<()> {
+    vec![(); n]
 }
 
 /// Panics unless `bounds(0..parts)` are increasing, disjoint ranges inside `0..len`.
