@@ -52,6 +52,13 @@ where
     (0..n).into_par_iter().map(f).reduce(|| 0.0, Real::max)
 }
 
+/// `n` units, to fill a per-element slot that a kernel does not need (the per-row data of
+/// [`par_rows_mut`], the second slice of a two-slice team phase): `()` takes no memory, so this
+/// allocates nothing.
+pub fn no_data(n: usize) -> Vec<()> {
+    vec![(); n]
+}
+
 /// Runs `f(row, a_row, b_row, per_row)` in parallel over the rows of two arrays laid out in
 /// compressed-row form (`offsets[r]..offsets[r + 1]` is row `r`), handing each row its own
 /// disjoint mutable slices and its own element of `per_row`. Rows are split recursively with

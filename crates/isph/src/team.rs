@@ -40,7 +40,7 @@ use std::ops::Range;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, AtomicPtr, AtomicU64, AtomicUsize, Ordering};
 
-use crate::math::N_PARTIALS;
+use crate::math::{no_data, N_PARTIALS};
 
 /// Most chunks of one phase (one claim stamp each).
 pub const MAX_CHUNKS: usize = 256;
@@ -415,11 +415,6 @@ impl Team {
             },
         );
     }
-}
-
-/// A slice of `()` to pair with a single output (`()` takes no memory: nothing is allocated).
-fn no_data(n: usize) -> Vec<()> {
-    vec![(); n]
 }
 
 /// Panics unless `bounds(0..parts)` are increasing, disjoint ranges inside `0..len`.

@@ -2,7 +2,7 @@
 
 use super::CellGrid;
 use crate::kernel::Kernel;
-use crate::math::{accumulate, par_rows_mut, Real, Vector};
+use crate::math::{accumulate, no_data, par_rows_mut, Real, Vector};
 use rayon::prelude::*;
 use std::ops::Range;
 
@@ -185,7 +185,7 @@ impl<const D: usize> NeighborList<D> {
             &self.offsets,
             &mut self.j,
             &mut self.values,
-            &mut no_row_data(positions.len()),
+            &mut no_data(positions.len()),
             &|i, js, values, _| {
                 let a_i = rounded(&positions[i]);
                 let mut k = 0;
@@ -229,7 +229,7 @@ impl<const D: usize> NeighborList<D> {
             &self.offsets,
             &mut self.j,
             &mut self.values,
-            &mut no_row_data(positions.len()),
+            &mut no_data(positions.len()),
             &|i, js, values, _| {
                 for (v, &j) in values.iter_mut().zip(js.iter()) {
                     *v = KernelValues::new(kernel, &(positions[i] - positions[j as usize]));
@@ -303,12 +303,6 @@ impl<const D: usize> NeighborList<D> {
 /// `r` rounded to f32, as the grid stores it, back in f64 (exactly).
 fn rounded<const D: usize>(r: &Vector<D>) -> Vector<D> {
     r.cast::<f32>().cast::<Real>()
-}
-
-/// The per-row slice [`par_rows_mut`] hands out, for the list's rows that need none: `()` takes
-/// no memory, so this allocates nothing.
-fn no_row_data(rows: usize) -> Vec<()> {
-    vec![(); rows]
 }
 
 #[cfg(test)]
