@@ -2,7 +2,8 @@
 //! (Vaněk, Mandel & Brezina 1996, *Computing* 56:179–196, doi:10.1007/BF02238511).
 //!
 //! **Strength.** Off-diagonal `a_ij` of row `i` is strong when
-//! `|a_ij| ≥ θ √|a_ii a_jj|` (Vaněk et al. 1996 eq. 3.1, `θ =` [`STRONG_THRESHOLD`]). A row
+//! `|a_ij| ≥ θ_k √|a_ii a_jj|` (Vaněk et al. 1996 eq. 3.1) on level `k` (`0` the finest), with
+//! `θ_k = θ₀ s^k`, `θ₀ =` [`STRONG_THRESHOLD`], `s =` [`THRESHOLD_SCALE`] ([`threshold`]). A row
 //! without a strong off-diagonal (a Dirichlet row `P_i = 0` of the PPE) is *isolated*: it joins
 //! no aggregate, its row of `P` stays empty, and the smoother alone solves it. Isolated columns
 //! are left out of every strong set, so a fluid row next to the free surface does not pull a
@@ -25,8 +26,27 @@
 
 use crate::pressure::csr::Csr;
 
-/// `θ` of the strength test: 0.08, Vaněk et al. (1996) §5 for 2D problems, also AMGCL's default.
+/// `θ₀`, the strength threshold of the finest level: 0.08, Vaněk et al. (1996) §5 for 2D
+/// problems, also AMGCL's default.
 pub const STRONG_THRESHOLD: f64 = 0.08;
+
+/// Factor `s` of the threshold from one level to the next coarser, `θ_k = θ₀ s^k`: 1/2, as AMGCL
+/// halves its threshold after each level (Demidov 2020, doi:10.1016/j.simpa.2020.100037; PETSc's
+/// GAMG scales it per level the same way). A Galerkin operator couples more neighbours, each more
+/// weakly, than the level it comes from, so a fixed `θ` finds fewer strong entries on every level
+/// and its aggregates grow. On the peer dam break at Δx = 0.01 m (first 300 steps, 2 threads) a
+/// fixed 0.08 made the levels 24 832 → 6 084 → 476 → 64 rows: the 64-row coarsest operator had
+/// LU pivots down to 10⁻⁴ of its largest entry, and BiCGSTAB took 15.2 iterations a step (at
+/// most 37), with residual plateaus on the wall rows. Halved per level the levels are
+/// 24 832 → 6 084 → 336 → 36 and it took 7.4 (at most 10); at Δx = 0.02 m and at 100 k
+/// particles, where the fixed threshold gave no tiny ill-conditioned level, the counts moved by
+/// less than 0.2 (docs/theory.md §6.5).
+pub const THRESHOLD_SCALE: f64 = 0.5;
+
+/// The strength threshold `θ_k` of level `k` (`0` the finest).
+pub fn threshold(level: usize) -> f64 {
+    STRONG_THRESHOLD * THRESHOLD_SCALE.powi(i32::try_from(level).unwrap_or(i32::MAX))
+}
 
 /// Relative size below which an entry of a row of `P` is dropped (the rest scaled to keep the
 /// row sum): the truncation of interpolation of Stüben (2001, *J. Comput. Appl. Math.*
@@ -58,8 +78,9 @@ pub struct Aggregation {
 
 impl Aggregation {
     /// Aggregates the rows of `a` (square; `inv_diag[i] = 1 / a_ii`, `0` for a zero diagonal,
-    /// whose row and column then count as weak).
-    pub fn build(&mut self, a: &Csr, inv_diag: &[f64]) {
+    /// whose row and column then count as weak) with the strength threshold `theta`
+    /// ([`threshold`] of the level).
+    pub fn build(&mut self, a: &Csr, inv_diag: &[f64], theta: f64) {
         let n = a.n_rows();
         self.of_row.clear();
         self.of_row.resize(n, FREE);
@@ -68,7 +89,7 @@ impl Aggregation {
             let strong = cols
                 .iter()
                 .zip(vals)
-                .any(|(&j, &v)| is_strong(i, j as usize, v, inv_diag));
+                .any(|(&j, &v)| is_strong(i, j as usize, v, inv_diag, theta));
             if !strong {
                 *agg = ISOLATED;
             }
@@ -79,7 +100,7 @@ impl Aggregation {
         for i in 0..n {
             for k in a.row_ptr[i]..a.row_ptr[i + 1] {
                 let (j, v) = (a.col[k] as usize, a.val[k]);
-                if self.of_row[j] != ISOLATED && is_strong(i, j, v, inv_diag) {
+                if self.of_row[j] != ISOLATED && is_strong(i, j, v, inv_diag, theta) {
                     self.strong_at
                         .push(u32::try_from(k).expect("matrix entries fit u32"));
                 }
@@ -201,8 +222,8 @@ fn truncate_row(p: &mut Csr, start: usize) {
 
 /// Whether off-diagonal `a_ij = v` of row `i` is strong (`θ` test of the module documentation,
 /// written with the inverse diagonal: `|a_ij| √|a_ii⁻¹ a_jj⁻¹| ≥ θ`).
-fn is_strong(i: usize, j: usize, v: f64, inv_diag: &[f64]) -> bool {
-    j != i && v.abs() * (inv_diag[i] * inv_diag[j]).abs().sqrt() >= STRONG_THRESHOLD
+fn is_strong(i: usize, j: usize, v: f64, inv_diag: &[f64], theta: f64) -> bool {
+    j != i && v.abs() * (inv_diag[i] * inv_diag[j]).abs().sqrt() >= theta
 }
 
 #[cfg(test)]
@@ -237,7 +258,7 @@ mod tests {
         let a = laplacian_1d(11);
         let inv = inv_diag(&a);
         let mut agg = Aggregation::default();
-        agg.build(&a, &inv);
+        agg.build(&a, &inv, STRONG_THRESHOLD);
         assert_eq!(agg.of_row[0], ISOLATED);
         assert_eq!(agg.of_row[10], ISOLATED);
         for i in 1..10 {
@@ -262,7 +283,7 @@ mod tests {
         let a = laplacian_1d(21);
         let inv = inv_diag(&a);
         let mut agg = Aggregation::default();
-        agg.build(&a, &inv);
+        agg.build(&a, &inv, STRONG_THRESHOLD);
         let (mut p, mut marker) = (Csr::new(), Vec::new());
         agg.prolongator(&a, &inv, 2.0, &mut p, &mut marker);
         assert_eq!(p.n_rows(), 21);

@@ -2,8 +2,8 @@
 //! V-cycle.
 //!
 //! **Setup.** Level `0` is the PPE matrix. While a level has more than [`COARSE_SIZE`] rows (and
-//! fewer than [`MAX_LEVELS`] levels exist), its rows are aggregated and smoothed
-//! ([`super::aggregation`]), and the next level is the Galerkin operator `A_{k+1} = R_k A_k P_k`,
+//! fewer than [`MAX_LEVELS`] levels exist), its rows are aggregated with the level's strength
+//! threshold and smoothed ([`super::aggregation`]), and the next level is the Galerkin operator `A_{k+1} = R_k A_k P_k`,
 //! `R_k = P_kᵀ` ([`super::galerkin`]). Coarsening stops early when it stalls (more than 90 % of
 //! the rows left). The coarsest level is factored densely ([`super::dense`]) when it has at most
 //! [`MAX_DENSE`] rows, and otherwise smoothed [`COARSE_SWEEPS`] times.
@@ -19,7 +19,7 @@
 //! matrix of the solve at hand ([`SmoothedAggregation::refresh`] takes its diagonal), so a kept
 //! hierarchy is stale only in its coarse correction.
 
-use super::aggregation::Aggregation;
+use super::aggregation::{threshold, Aggregation};
 use super::dense::DenseLu;
 use super::galerkin::{galerkin, GalerkinScratch, Transpose};
 use super::smoother::{sweep, Blocks, Sweep};
@@ -182,7 +182,7 @@ impl SmoothedAggregation {
             } = &mut fine[k];
             let a = &*a;
             let op = if k == 0 { a } else { &*level_a };
-            self.aggregation.build(op, inv_diag);
+            self.aggregation.build(op, inv_diag, threshold(k));
             let m = self.aggregation.count;
             if m == 0 || 10 * m > 9 * n {
                 break;
