@@ -277,7 +277,7 @@ impl<const D: usize> Simulation<D> {
         self.timed(Stage::Assemble, Self::assemble); // S5
         let mut ppe = self.timed(Stage::Solve, Self::solve_pressure)?; // S6 (and S7's dummies)
         let coupling = self.timed(Stage::Coupling, |s| s.couple_bodies(dt, &mut ppe))?; // S6b
-        let n_gradient_fallbacks = self.timed(Stage::Correct, |s| s.correct_and_advance(dt)); // S7, S8
+        let n_gradient_fallbacks = self.timed(Stage::Correct, |s| s.correct_and_advance(dt))?; // S7, S8
         let shift = self.timed(Stage::Shift, |s| s.shift(dt)); // S9
         let (n_collisions, n_wall_corrections) =
             self.timed(Stage::WallConditions, Self::apply_wall_conditions);
@@ -664,7 +664,12 @@ impl<const D: usize> Simulation<D> {
     /// S7–S8: `u^{n+1} = u* − (Δt/ρ) ∇P^{n+1}` at `r*` (eq. 7.2), then the centred update
     /// `r^{n+1} = r^n + Δt (u^n + u^{n+1})/2` (eq. 7.3). Boundary particles take their `t^{n+1}`
     /// pose. Returns the number of gradient fallbacks.
-    fn correct_and_advance(&mut self, dt: Real) -> usize {
+    ///
+    /// # Errors
+    /// [`StepError::BlowUp`] when a corrected velocity is above [`BLOW_UP_SPEED_RATIO`] `u_ref`
+    /// or not finite: checked here, before the shifting and the wall stages search neighbours
+    /// around positions that a failed solve may have thrown anywhere.
+    fn correct_and_advance(&mut self, dt: Real) -> Result<usize, StepError> {
         let correction = self.correction();
         let fluid = self.particles.fluid();
         let mass = self.particles.mass;
@@ -697,8 +702,25 @@ impl<const D: usize> Simulation<D> {
                 *r += (*u + u_new) * (0.5 * dt);
                 *u = u_new;
             });
+        let fluid = p.fluid();
+        let fastest = max_by(fluid.len(), |k| {
+            let speed = p.velocity[fluid.start + k].norm();
+            if speed.is_nan() {
+                Real::INFINITY
+            } else {
+                speed
+            }
+        });
+        let limit = BLOW_UP_SPEED_RATIO * self.params.time_step.velocity_scale;
+        if fastest > limit {
+            return Err(StepError::BlowUp {
+                time: self.time,
+                speed: fastest,
+                limit,
+            });
+        }
         self.bodies.advance(dt, p);
-        fallbacks
+        Ok(fallbacks)
     }
 
     /// S9: particle shifting at `r^{n+1}` with the Taylor correction of `u` (eq. 7.6–7.9).
