@@ -8,6 +8,9 @@
 #                                        # alone takes about 6 min)
 #   QUICK=1 bash scripts/performance.sh  # scaling at 10 k and 100 k only, peers at dx = 0.02 m
 #   PEERS_ONLY=1 bash scripts/performance.sh  # the peer comparison only; keeps the scaling rows in $OUT
+#   FINE=1 bash scripts/performance.sh   # also dx = 0.005 m (about 80 k particles): isph before and
+#                                        # after DFSPH and IISPH, about 25 min more; PySPH's SISPH
+#                                        # (about 30 min there) and the isph variants are not run
 #
 # The peers must be installed first (once):
 #   bash ../shared/peers/splishsplash/run.sh install
@@ -20,6 +23,7 @@ ROOT=$(cd "$(dirname "$0")/.." && pwd)
 PEERS=${PEERS:-$ROOT/../shared/peers}
 OUT=${OUT:-$ROOT/target/performance}
 QUICK=${QUICK:-0}
+FINE=${FINE:-0}
 mkdir -p "$OUT"
 PEERS_ONLY=${PEERS_ONLY:-0}
 if [ "$PEERS_ONLY" = 1 ]; then
@@ -79,6 +83,14 @@ for dx in $DXS; do
   bench "peer_dx${dx}_rs" 2 --particles "$n" --preconditioner amg-rs:10
   [ "$dx" = 0.02 ] && bench "peer_dx${dx}_jacobi" 2 --particles "$n" --preconditioner jacobi
 done
+if [ "$FINE" = 1 ]; then
+  dx=0.005
+  n=$(python3 -c "print(round(2.0 / $dx**2))")
+  bench "peer_dx${dx}_a" 2 --particles "$n" --preconditioner amg:10
+  env -u OUT THREADS=2 TRIES=1 CASES="dfsph:$dx:0:classic iisph:$dx:0:classic" PEERS_OUT="$OUT/peers" \
+    bash "$PEERS/splishsplash/run.sh" bench "cmp"
+  bench "peer_dx${dx}_b" 2 --particles "$n" --preconditioner amg:10
+fi
 
 python3 "$ROOT/scripts/performance_table.py" "$OUT" > "$ROOT/docs/performance.md"
 echo "wrote docs/performance.md"
