@@ -358,7 +358,7 @@ mod tests {
         }
         assert!(shape.last().unwrap().0 <= COARSE_SIZE, "{shape:?}");
         // Stationary iteration x ← x + M⁻¹(b − A x): a V-cycle that works shrinks the residual
-        // by a large factor each time (0.27 here; Gauss–Seidel alone reduces smooth errors by
+        // by a large factor each time (0.26 here; Gauss–Seidel alone reduces smooth errors by
         // only cos²(π/m) ≈ 0.998 per sweep).
         let n = m * m;
         let b: Vec<f64> = (0..n)
