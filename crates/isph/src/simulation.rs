@@ -448,13 +448,17 @@ impl<const D: usize> Simulation<D> {
         }
     }
 
+    /// The blow-up guard's speed, [`BLOW_UP_SPEED_RATIO`] `u_ref` [m/s].
+    fn blow_up_speed(&self) -> Real {
+        BLOW_UP_SPEED_RATIO * self.params.time_step.velocity_scale
+    }
+
     /// S0: `Δt` from the CFL, viscous and force limits (eq. 8.1), with `u^n`.
     /// S0, with the blow-up guard: a speed above [`BLOW_UP_SPEED_RATIO`] `u_ref` stops the run.
     fn select_time_step(&self) -> Result<crate::time_step::TimeStep, StepError> {
-        let p = &self.particles;
-        let u_max = max_by(p.len(), |i| p.velocity[i].norm());
-        let limit = BLOW_UP_SPEED_RATIO * self.params.time_step.velocity_scale;
-        if u_max.is_nan() || u_max > limit {
+        let u_max = fastest(&self.particles.velocity);
+        let limit = self.blow_up_speed();
+        if u_max > limit {
             return Err(StepError::BlowUp {
                 time: self.time,
                 speed: u_max,
@@ -670,6 +674,7 @@ impl<const D: usize> Simulation<D> {
     /// or not finite: checked here, before the shifting and the wall stages search neighbours
     /// around positions that a failed solve may have thrown anywhere.
     fn correct_and_advance(&mut self, dt: Real) -> Result<usize, StepError> {
+        let limit = self.blow_up_speed();
         let correction = self.correction();
         let fluid = self.particles.fluid();
         let mass = self.particles.mass;
@@ -702,20 +707,11 @@ impl<const D: usize> Simulation<D> {
                 *r += (*u + u_new) * (0.5 * dt);
                 *u = u_new;
             });
-        let fluid = p.fluid();
-        let fastest = max_by(fluid.len(), |k| {
-            let speed = p.velocity[fluid.start + k].norm();
-            if speed.is_nan() {
-                Real::INFINITY
-            } else {
-                speed
-            }
-        });
-        let limit = BLOW_UP_SPEED_RATIO * self.params.time_step.velocity_scale;
-        if fastest > limit {
+        let speed = fastest(&p.velocity[p.fluid()]);
+        if speed > limit {
             return Err(StepError::BlowUp {
                 time: self.time,
-                speed: fastest,
+                speed,
                 limit,
             });
         }
@@ -833,4 +829,17 @@ fn density_field(
         OperatorDensity::Rest => DensityField::Rest(rest_density),
         OperatorDensity::Predicted => DensityField::Predicted(predicted),
     }
+}
+
+/// The largest of the speeds `|u|` [m/s], a NaN counting as infinite (`f64::max` would drop it),
+/// so that the blow-up guards see a velocity that is not a number.
+fn fastest<const D: usize>(velocity: &[Vector<D>]) -> Real {
+    max_by(velocity.len(), |i| {
+        let speed = velocity[i].norm();
+        if speed.is_nan() {
+            Real::INFINITY
+        } else {
+            speed
+        }
+    })
 }
