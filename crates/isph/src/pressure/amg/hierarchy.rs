@@ -9,7 +9,8 @@
 //! [`MAX_DENSE`] rows, and otherwise smoothed [`COARSE_SWEEPS`] times.
 //!
 //! **V-cycle** `z = M⁻¹ r` from `z = 0`: on each level one forward hybrid Gauss–Seidel sweep
-//! ([`super::smoother`]), the residual restricted by `R_k`; the coarsest level solved; on the way
+//! ([`super::smoother`]) and the residual after it, both in one pass over the level's entries
+//! ([`super::smoother::presmooth`]), the residual restricted by `R_k`; the coarsest level solved; on the way
 //! up the correction `P_k x_{k+1}` added and one backward sweep. Every kernel is a parallel gather
 //! over fixed row blocks, so the result is bit-identical at any thread count, and every vector
 //! belongs to the hierarchy, so a cycle allocates nothing.
@@ -22,7 +23,7 @@
 use super::aggregation::{threshold, Aggregation};
 use super::dense::DenseLu;
 use super::galerkin::{galerkin, GalerkinScratch, Transpose};
-use super::smoother::{sweep, Blocks, Sweep};
+use super::smoother::{presmooth, sweep, Blocks, Sweep};
 use crate::math::dot;
 use crate::pressure::csr::Csr;
 use crate::team::Team;
@@ -241,16 +242,14 @@ impl SmoothedAggregation {
                 x,
                 b,
                 res,
-                old,
+                ..
             } = &mut fine[k];
             let (op, b, x): (&Csr, &[f64], &mut [f64]) = if k == 0 {
                 (a, r, &mut *z)
             } else {
                 (&*level_a, b, x)
             };
-            team.rows(x, |_, v| *v = 0.0);
-            sweep(team, op, blocks, inv_diag, b, x, old, Sweep::Forward);
-            op.residual_in(team, b, x, res);
+            presmooth(team, op, blocks, inv_diag, b, x, res);
             restrict.mul_vec(team, p, res, &mut coarse[0].b);
         }
         self.solve_coarsest(team, a, r, z);

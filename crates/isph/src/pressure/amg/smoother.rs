@@ -52,17 +52,28 @@ pub enum Sweep {
 /// work (cutting by rows left the first block, which holds the cheap dummy and wall rows, with a
 /// third of the others' entries: a quarter of the rows but 10 % of the work at Δx = 0.01 m).
 /// [`Blocks::arrange`] also reorders every row of the matrix in place so that the entries whose
-/// column lies in the row's block come first (`inner[i]` of them). The sweep then reads the
-/// block's own, updated values and the other blocks' old values in two loops without a test
-/// per entry. Reordering a row leaves the matrix the same; only the order of its sums changes.
+/// column lies in the row's block come first, those left of the diagonal leading ([`RowSplit`]).
+/// The sweep then reads the block's own, updated values and the other blocks' old values in two
+/// loops without a test per entry, and [`presmooth`] reads the left part in its sweep and the
+/// rest in its residual. Reordering a row leaves the matrix the same; only the order of its sums
+/// changes.
 #[derive(Debug, Default)]
 pub struct Blocks {
     /// First row of each block, then the row count (`count + 1` entries used).
     start: [usize; BLOCKS + 1],
     /// Blocks in use.
     count: usize,
-    /// Leading entries of each row whose column lies in the row's block.
-    inner: Vec<u32>,
+    /// Where the parts of each arranged row end ([`RowSplit`]).
+    split: Vec<RowSplit>,
+}
+
+/// Where the three parts of an arranged row `i` end: entries `..lower` lie in the row's own
+/// block with column `j < i`, `lower..inner` in the own block with `j ≥ i` (the diagonal among
+/// them), `inner..` in other blocks.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+struct RowSplit {
+    lower: u32,
+    inner: u32,
 }
 
 impl Blocks {
@@ -79,27 +90,25 @@ impl Blocks {
             let cut = a.row_ptr[..=n].partition_point(|&p| p < share);
             self.start[k] = cut.clamp(self.start[k - 1], n);
         }
-        self.inner.clear();
-        self.inner.resize(n, 0);
+        self.split.clear();
+        self.split.resize(n, RowSplit::default());
         let start = &self.start[..=self.count];
         let Csr { row_ptr, col, val } = a;
         par_rows_mut(
             &row_ptr[..],
             col,
             val,
-            &mut self.inner,
-            &|i, cols, vals, inner| {
+            &mut self.split,
+            &|i, cols, vals, split| {
                 let block = start.partition_point(|&s| s <= i) - 1;
                 let (lo, hi) = (start[block] as u32, start[block + 1] as u32);
-                let mut k = 0;
-                for e in 0..cols.len() {
-                    if (lo..hi).contains(&cols[e]) {
-                        cols.swap(k, e);
-                        vals.swap(k, e);
-                        k += 1;
-                    }
-                }
-                *inner = k as u32;
+                let inner = move_to_front(cols, vals, |j| (lo..hi).contains(&j));
+                let (cols, vals) = (&mut cols[..inner], &mut vals[..inner]);
+                let lower = move_to_front(cols, vals, |j| (j as usize) < i);
+                *split = RowSplit {
+                    lower: lower as u32,
+                    inner: inner as u32,
+                };
             },
         );
     }
@@ -109,6 +118,20 @@ impl Blocks {
     fn ranges(&self) -> impl Iterator<Item = std::ops::Range<usize>> + '_ {
         self.start[..=self.count].windows(2).map(|w| w[0]..w[1])
     }
+}
+
+/// Moves the entries whose column passes `keep` to the front of the row, by swaps (a row
+/// already arranged so stays as it is), and returns how many there are.
+fn move_to_front(cols: &mut [u32], vals: &mut [f64], keep: impl Fn(u32) -> bool) -> usize {
+    let mut k = 0;
+    for e in 0..cols.len() {
+        if keep(cols[e]) {
+            cols.swap(k, e);
+            vals.swap(k, e);
+            k += 1;
+        }
+    }
+    k
 }
 
 /// One hybrid Gauss–Seidel sweep on `A x = b` (module documentation) on `team`, with `a`
@@ -125,7 +148,7 @@ pub fn sweep(
     old: &mut [f64],
     dir: Sweep,
 ) {
-    debug_assert_eq!(blocks.inner.len(), a.n_rows());
+    debug_assert_eq!(blocks.split.len(), a.n_rows());
     let parallel = a.nnz() >= PARALLEL_ENTRIES;
     if parallel {
         let x = &*x;
@@ -138,7 +161,7 @@ pub fn sweep(
         let hi = lo + xs.len();
         let mut relax = |i: usize| {
             let (cols, vals) = a.row(i);
-            let k = blocks.inner[i] as usize;
+            let k = blocks.split[i].inner as usize;
             let own = sparse_dot(&cols[..k], &vals[..k], |j, a| a * xs[j as usize - lo]);
             let others = sparse_dot(&cols[k..], &vals[k..], |j, a| a * old[j as usize]);
             xs[i - lo] += (b[i] - (own + others)) * inv_diag[i];
@@ -156,6 +179,63 @@ pub fn sweep(
         for c in 0..blocks.count {
             relax_block(start[c], &mut x[block(c)]);
         }
+    }
+}
+
+/// The pre-smoothing of a V-cycle: one forward hybrid sweep from `x = 0` ([`sweep`]) and the
+/// residual `res = b − A x` after it, in one pass over `a`'s entries instead of the two of a
+/// sweep and a residual. From `x = 0` the sweep of row `i` meets zeros everywhere but in the
+/// left part of its own block, and that part's sum is kept for the residual:
+/// ```text
+/// t_i = b_i − Σ_{j<i, own block} a_ij x_j ,   x_i = t_i / a_ii ,
+/// res_i = t_i − Σ_{j≥i in the own block, or j in another} a_ij x_j      (the new x)
+/// ```
+/// `res` is `b − A x` with the additions in another order, exactly so where `a_ii = 0` (the row
+/// keeps `x_i = 0`). `a` is arranged by `blocks` ([`Blocks::arrange`]), `inv_diag[i] = 1 / a_ii`
+/// (`0` skips the row). The blocks fix the result, so it is bit-identical at any thread count.
+/// Allocates nothing.
+pub fn presmooth(
+    team: &Team,
+    a: &Csr,
+    blocks: &Blocks,
+    inv_diag: &[f64],
+    b: &[f64],
+    x: &mut [f64],
+    res: &mut [f64],
+) {
+    debug_assert_eq!(blocks.split.len(), a.n_rows());
+    let parallel = a.nnz() >= PARALLEL_ENTRIES;
+    let relax_block = |lo: usize, xs: &mut [f64], ts: &mut [f64]| {
+        for k in 0..xs.len() {
+            let i = lo + k;
+            let (cols, vals) = a.row(i);
+            let left = blocks.split[i].lower as usize;
+            let t = b[i] - sparse_dot(&cols[..left], &vals[..left], |j, a| a * xs[j as usize - lo]);
+            ts[k] = t;
+            xs[k] = t * inv_diag[i];
+        }
+    };
+    let start = &blocks.start;
+    let block = |c: usize| start[c]..start[c + 1];
+    if parallel {
+        team.for_each2(x, res, blocks.count, block, |_, lo, xs, ts| {
+            relax_block(lo, xs, ts)
+        });
+    } else {
+        for c in 0..blocks.count {
+            relax_block(start[c], &mut x[block(c)], &mut res[block(c)]);
+        }
+    }
+    let x = &*x;
+    let rest = |i: usize, t: &mut f64| {
+        let (cols, vals) = a.row(i);
+        let left = blocks.split[i].lower as usize;
+        *t -= sparse_dot(&cols[left..], &vals[left..], |j, a| a * x[j as usize]);
+    };
+    if parallel {
+        team.rows(res, rest);
+    } else {
+        res.iter_mut().enumerate().for_each(|(i, t)| rest(i, t));
     }
 }
 
@@ -282,10 +362,16 @@ mod tests {
         for (b, rows) in ranges.iter().enumerate() {
             for i in rows.clone() {
                 let (cols, _) = a.row(i);
-                let k = blocks.inner[i] as usize;
+                let RowSplit { lower, inner } = blocks.split[i];
+                let (lower, inner) = (lower as usize, inner as usize);
                 let own = |&j: &u32| rows.contains(&(j as usize));
-                assert!(cols[..k].iter().all(own), "block {b}, row {i}");
-                assert!(!cols[k..].iter().any(own), "block {b}, row {i}");
+                assert!(cols[..lower].iter().all(|&j| (j as usize) < i), "row {i}");
+                assert!(
+                    cols[lower..inner].iter().all(|&j| j as usize >= i),
+                    "row {i}"
+                );
+                assert!(cols[..inner].iter().all(own), "block {b}, row {i}");
+                assert!(!cols[inner..].iter().any(own), "block {b}, row {i}");
             }
         }
         // Arranging an arranged matrix changes nothing.
@@ -320,5 +406,116 @@ mod tests {
         let one = run(1);
         assert_eq!(one, run(2));
         assert_eq!(one, run(3));
+    }
+
+    #[test]
+    fn presmoothing_is_a_sweep_from_zero_and_its_residual() {
+        // A non-symmetric 2D-like matrix over four blocks (parallel path), its columns in no
+        // order, one row with a zero diagonal (skipped, x_i = 0) and one with two diagonal
+        // entries.
+        let n = 4 * PARALLEL_ENTRIES / 9;
+        let mut a = Csr::new();
+        a.clear();
+        for i in 0..n {
+            if i == 7 {
+                a.col.extend([3, 9]);
+                a.val.extend([0.5, -0.25]);
+            } else {
+                for k in [0, 449, 1, n - 1, 97, n - 97, 2] {
+                    let j = (i + k) % n;
+                    a.col.push(j as u32);
+                    a.val.push(if k == 0 {
+                        9.0
+                    } else {
+                        -1.0 - 0.1 * (k % 3) as f64
+                    });
+                }
+                if i == 11 {
+                    a.col.push(11);
+                    a.val.push(2.0);
+                }
+            }
+            a.finish_row();
+        }
+        let mut blocks = Blocks::default();
+        blocks.arrange(&mut a);
+        assert_eq!(blocks.count, BLOCKS);
+        assert!(a.nnz() >= PARALLEL_ENTRIES, "the parallel path runs");
+        let inv: Vec<f64> = (0..n)
+            .map(|i| match a.diagonal(i) {
+                0.0 => 0.0,
+                d => 1.0 / d,
+            })
+            .collect();
+        let b: Vec<f64> = (0..n)
+            .map(|i| ((i * 7919) % 1000) as f64 / 500.0 - 1.0)
+            .collect();
+        let presmoothed = |threads: usize| {
+            crate::math::testing::in_pool(threads, || {
+                let (mut x, mut res) = (vec![f64::NAN; n], vec![f64::NAN; n]);
+                crate::team::run(|t| presmooth(t, &a, &blocks, &inv, &b, &mut x, &mut res));
+                (x, res)
+            })
+        };
+        let (x, res) = presmoothed(2);
+        let (mut x_ref, mut old, mut res_ref) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        crate::team::run(|t| {
+            sweep(
+                t,
+                &a,
+                &blocks,
+                &inv,
+                &b,
+                &mut x_ref,
+                &mut old,
+                Sweep::Forward,
+            );
+            a.residual_in(t, &b, &x_ref, &mut res_ref);
+        });
+        assert_eq!(x, x_ref, "the sweep from zero");
+        assert_eq!(x[7], 0.0);
+        // The same sums in another order: rounding of the terms, about 10 of size 1 a row.
+        let scale = b.iter().map(|v| v.abs()).fold(0.0, f64::max);
+        for i in 0..n {
+            assert!(
+                (res[i] - res_ref[i]).abs() <= 1e-14 * scale,
+                "row {i}: {} against {}",
+                res[i],
+                res_ref[i]
+            );
+        }
+        assert_eq!(res[7], res_ref[7], "a skipped row's residual");
+        assert!(res.iter().any(|&r| r != 0.0));
+        let one = presmoothed(1);
+        assert_eq!(one, presmoothed(3));
+        assert_eq!(one, (x, res));
+        // Small levels run serially, with the same result.
+        let m = 3 * MIN_BLOCK;
+        let mut small = laplacian_1d(m);
+        let mut small_blocks = Blocks::default();
+        small_blocks.arrange(&mut small);
+        assert!(small.nnz() < PARALLEL_ENTRIES);
+        let (inv, b) = (vec![0.5; m], vec![1.0; m]);
+        let (mut x, mut res) = (vec![0.0; m], vec![0.0; m]);
+        let (mut x_ref, mut old, mut res_ref) = (vec![0.0; m], vec![0.0; m], vec![0.0; m]);
+        crate::team::run(|t| {
+            presmooth(t, &small, &small_blocks, &inv, &b, &mut x, &mut res);
+            sweep(
+                t,
+                &small,
+                &small_blocks,
+                &inv,
+                &b,
+                &mut x_ref,
+                &mut old,
+                Sweep::Forward,
+            );
+            small.residual_in(t, &b, &x_ref, &mut res_ref);
+        });
+        assert_eq!(x, x_ref);
+        assert!(res
+            .iter()
+            .zip(&res_ref)
+            .all(|(r, q)| (r - q).abs() <= 1e-15));
     }
 }
