@@ -89,13 +89,8 @@ pub fn corrected_divergence<const D: usize>(
 ) {
     out.par_iter_mut().enumerate().for_each(|(k, div)| {
         let i = rows.start + k;
-        let row = list.row(i);
-        if let Some(minv) = moment_inverse(row, |_| true, c) {
-            let mut s = Matrix::<D>::zeros();
-            for (j, g) in row.iter() {
-                s += (velocity[j] - velocity[i]) * ma_weight(&g, c.eta2).transpose();
-            }
-            *div = (s * minv).trace();
+        if let Some(g) = corrected_velocity_gradient(list.row(i), velocity, i, |_| true, c) {
+            *div = g.trace();
         }
     });
 }
@@ -190,12 +185,35 @@ pub fn moment_inverse<const D: usize, I: Fn(usize) -> bool>(
             m += g.r_ij() * g.r_ij().transpose() * (g.w() / (r2 + c.eta2));
         }
     }
+    guarded_inverse(&m, c)
+}
+
+/// `M_i⁻¹`, or `None` where the guard of [`moment_inverse`] rejects the moment matrix `m`.
+pub fn guarded_inverse<const D: usize>(m: &Matrix<D>, c: Correction) -> Option<Matrix<D>> {
     let trace = m.trace();
-    let (det, inverse) = det_inverse(&m);
+    let (det, inverse) = det_inverse(m);
     if trace <= 0.0 || det < c.epsilon * (trace / D as Real).powi(D as i32) {
         return None;
     }
     inverse
+}
+
+/// One pair's two terms of the Ma (2008) gradient (eq. 3.5), for the operators that sum the
+/// moment matrix and the weighted differences in one pass over a row: adds
+/// `W_ij e_ij ⊗ e_ij / (|e_ij|² + η²)` to `m` for a pair inside the support, and returns
+/// [`ma_weight`] `B_ij` (with the same rounding as the two separate sums).
+#[inline]
+pub fn ma_terms<const D: usize>(g: &PairGeometry<D>, eta2: Real, m: &mut Matrix<D>) -> Vector<D> {
+    let r2 = g.r2();
+    if r2 > 0.0 {
+        let q = g.w() / (r2 + eta2);
+        if g.w() > 0.0 {
+            *m += g.r_ij() * g.r_ij().transpose() * q;
+        }
+        g.r_ij() * -q
+    } else {
+        Vector::<D>::zeros()
+    }
 }
 
 /// Velocity gradient `(∇u)_i` (the matrix `∂u_a/∂x_b`) by the Ma (2008) corrected form over
@@ -208,18 +226,26 @@ pub fn velocity_gradient<const D: usize, I: Fn(usize) -> bool>(
     include: I,
     c: Correction,
 ) -> Matrix<D> {
-    match moment_inverse(row, &include, c) {
-        Some(minv) => {
-            let mut s = Matrix::<D>::zeros();
-            for (j, g) in row.iter() {
-                if include(j) {
-                    s += (velocity[j] - velocity[i]) * ma_weight(&g, c.eta2).transpose();
-                }
-            }
-            s * minv
+    corrected_velocity_gradient(row, velocity, i, include, c).unwrap_or_else(Matrix::<D>::zeros)
+}
+
+/// [`velocity_gradient`], `None` where the guard rejects the moment matrix. The moment matrix
+/// and the weighted differences are summed in one pass over the row ([`ma_terms`]).
+fn corrected_velocity_gradient<const D: usize, I: Fn(usize) -> bool>(
+    row: Row<'_, D>,
+    velocity: &[Vector<D>],
+    i: usize,
+    include: I,
+    c: Correction,
+) -> Option<Matrix<D>> {
+    let (mut m, mut s) = (Matrix::<D>::zeros(), Matrix::<D>::zeros());
+    for (j, g) in row.iter() {
+        if include(j) {
+            let b = ma_terms(&g, c.eta2, &mut m);
+            s += (velocity[j] - velocity[i]) * b.transpose();
         }
-        None => Matrix::<D>::zeros(),
     }
+    Some(s * guarded_inverse(&m, c)?)
 }
 
 /// The vector `B_ij = W_ij e_ij / (|e_ij|² + η²)` of the Ma (2008) gradient,
@@ -233,14 +259,13 @@ pub fn scalar_gradient<const D: usize, I: Fn(usize) -> bool>(
     include: I,
     c: Correction,
 ) -> Option<Vector<D>> {
-    let minv = moment_inverse(row, &include, c)?;
-    let mut s = Vector::<D>::zeros();
+    let (mut m, mut s) = (Matrix::<D>::zeros(), Vector::<D>::zeros());
     for (j, g) in row.iter() {
         if include(j) {
-            s += ma_weight(&g, c.eta2) * (phi[j] - phi[i]);
+            s += ma_terms(&g, c.eta2, &mut m) * (phi[j] - phi[i]);
         }
     }
-    Some(minv * s)
+    Some(guarded_inverse(&m, c)? * s)
 }
 
 /// `e_ij = r_j − r_i = −r_ij` [m⁻ᴰ⁻¹].

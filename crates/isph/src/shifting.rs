@@ -4,7 +4,7 @@
 use crate::kernel::Kernel;
 use crate::math::{min_symmetric_eigenvalue, Matrix, Real, Vector};
 use crate::neighbors::NeighborList;
-use crate::operators::{scalar_gradient, Correction};
+use crate::operators::{guarded_inverse, ma_terms, Correction};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -299,10 +299,20 @@ impl Shifting {
             .map(|(k, ((shift, du), dp))| {
                 let i = f0 + k;
                 let row = list.row(i);
+                // One pass over the row for every sum: the concentration gradient and the
+                // moment of the surface rule (occupied neighbours in the support), the velocity
+                // gradient (fluid neighbours) and the two sums of the corrected pressure
+                // gradient (all neighbours, eq. 3.5).
                 let mut grad_c = Vector::<D>::zeros();
                 let mut moment = Matrix::<D>::zeros();
                 let mut n_near = 0;
+                let mut grad_u = Matrix::<D>::zeros();
+                let (mut p_moment, mut p_sum) = (Matrix::<D>::zeros(), Vector::<D>::zeros());
                 for (j, g) in row.iter() {
+                    p_sum += ma_terms(&g, correction.eta2, &mut p_moment) * (pres[j] - pres[i]);
+                    if correct_velocity && fluid.contains(&j) {
+                        grad_u += (vel[j] - vel[i]) * (g.grad() * volume).transpose();
+                    }
                     if g.w() <= 0.0 || !occupies[j] {
                         continue;
                     }
@@ -345,16 +355,10 @@ impl Shifting {
                 }
                 *shift = delta;
                 if correct_velocity {
-                    let mut grad_u = Matrix::<D>::zeros();
-                    for (j, g) in row.iter() {
-                        if fluid.contains(&j) {
-                            grad_u += (vel[j] - vel[i]) * (g.grad() * volume).transpose();
-                        }
-                    }
                     *du = grad_u * delta;
                 }
-                let grad_p = scalar_gradient(row, pres, i, |_| true, correction)
-                    .unwrap_or_else(Vector::<D>::zeros);
+                let grad_p = guarded_inverse(&p_moment, correction)
+                    .map_or_else(Vector::<D>::zeros, |m_inv| m_inv * p_sum);
                 *dp = grad_p.dot(&delta);
                 usize::from(near_surface)
             })
