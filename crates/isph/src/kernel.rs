@@ -16,6 +16,9 @@ use std::f64::consts::PI;
 pub struct Kernel<const D: usize> {
     h: Real,
     sigma: Real,
+    /// `1/h` [m⁻¹] and `σ_d/h` [m⁻ᴰ⁻¹], for [`Kernel::value_and_factor`].
+    inv_h: Real,
+    sigma_over_h: Real,
 }
 
 /// Normalisation constant σ_d of the cubic B-spline in `D` dimensions for smoothing length `h`.
@@ -30,9 +33,12 @@ pub const fn cubic_spline_sigma(d: usize, h: Real) -> Real {
 impl<const D: usize> Kernel<D> {
     /// A kernel with smoothing length `h` [m].
     pub fn new(h: Real) -> Self {
+        let sigma = cubic_spline_sigma(D, h);
         Self {
             h,
-            sigma: cubic_spline_sigma(D, h),
+            sigma,
+            inv_h: 1.0 / h,
+            sigma_over_h: sigma / h,
         }
     }
 
@@ -72,6 +78,27 @@ impl<const D: usize> Kernel<D> {
         } else {
             0.0
         }
+    }
+
+    /// `W(r)` [m⁻ᴰ] and `F(r) = W'(r)/r` [m⁻ᴰ⁻²] (`F(0) = 0`) together, what the neighbour list
+    /// stores for each pair, in the form without branches
+    /// ```text
+    /// a = max(2 − q, 0),  b = max(1 − q, 0):   W = σ_d (a³/4 − b³),   W' = (σ_d/h) (3 b² − 0.75 a²)
+    /// ```
+    /// (eqs. 2.1–2.2 written with truncated powers; equal to [`Kernel::value`] and
+    /// [`Kernel::derivative`] up to rounding). It takes one square root and one division a pair
+    /// where the piecewise forms took a square root and three divisions, and its result does not
+    /// depend on a branch on `q`: the pairs of a row come in no order of distance once the
+    /// particles have left their lattice.
+    #[inline]
+    pub fn value_and_factor(&self, r: Real) -> (Real, Real) {
+        let q = r * self.inv_h;
+        let a = (2.0 - q).max(0.0);
+        let b = (1.0 - q).max(0.0);
+        let w = self.sigma * (0.25 * a * a * a - b * b * b);
+        let dw = self.sigma_over_h * (3.0 * b * b - 0.75 * a * a);
+        let f = dw / r;
+        (w, if r > 0.0 { f } else { 0.0 })
     }
 
     /// Gradient `∇_i W_ij = (r_ij / r_ij) dW/dr` for the pair vector `r_ij = r_i − r_j` of length `r`
@@ -173,5 +200,34 @@ mod tests {
             k2.derivative(0.5 + 1e-12),
             epsilon = 1e-8
         );
+    }
+
+    #[test]
+    fn value_and_factor_equals_the_piecewise_forms() {
+        // The same polynomials in another form: rounding of terms of size σ, so a bound of
+        // 1e-14 σ (W) and 1e-14 σ/h² (F; F → −3σ/h² as r → 0) is far above it, and far below the
+        // 2⁻²⁴ relative rounding of the f32 store. Near r = 0, W' is the difference of two
+        // terms of size 3σ/h (rounding 4ε σ/h), divided by r: that part of the error is allowed
+        // on top (relative 10⁻¹² at r = 10⁻³ h; the collision model keeps pairs 0.5 Δx apart).
+        let k = Kernel::<2>::new(0.012);
+        let h = k.smoothing_length();
+        let (s, sf) = (k.sigma, k.sigma / (h * h));
+        let mut rs: Vec<Real> = (1..=3000).map(|n| n as Real * 2.5 * h / 3000.0).collect();
+        rs.extend([
+            h,
+            2.0 * h,
+            h * (1.0 - 1e-15),
+            2.0 * h * (1.0 + 1e-15),
+            1e-300,
+        ]);
+        for r in rs {
+            let (w, f) = k.value_and_factor(r);
+            assert!((w - k.value(r)).abs() <= 1e-14 * s, "W at r = {r}");
+            let cancellation = 4.0 * Real::EPSILON * s / h / r;
+            let bound = 1e-14 * sf + cancellation;
+            assert!((f - k.derivative(r) / r).abs() <= bound, "W'/r at r = {r}");
+        }
+        assert_eq!(k.value_and_factor(0.0), (k.value(0.0), 0.0));
+        assert_eq!(k.value_and_factor(2.0 * h), (0.0, 0.0));
     }
 }

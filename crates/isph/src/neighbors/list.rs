@@ -67,14 +67,9 @@ struct KernelValues {
 impl KernelValues {
     /// `W(r)` and `W'(r)/r` of `kernel` at the separation `r_ij` [m].
     fn new<const D: usize>(kernel: &Kernel<D>, r_ij: &Vector<D>) -> Self {
-        let r = r_ij.norm();
-        let f = if r > 0.0 {
-            kernel.derivative(r) / r
-        } else {
-            0.0
-        };
+        let (w, f) = kernel.value_and_factor(r_ij.norm());
         Self {
-            w: kernel.value(r) as f32,
+            w: w as f32,
             f: f as f32,
         }
     }
