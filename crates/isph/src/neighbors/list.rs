@@ -182,18 +182,25 @@ impl<const D: usize> NeighborList<D> {
             &mut self.values,
             &mut no_data(positions.len()),
             &|i, js, values, _| {
+                // Every candidate is written at the next free place and kept only if it is a
+                // pair, so the loop has no branch on the geometry (once the particles have left
+                // their lattice, such a branch is mispredicted often); the kernel values follow
+                // in a loop of their own.
                 let a_i = rounded(&positions[i]);
                 let mut k = 0;
                 grid.for_each_run(&positions[i], |run| {
                     for (&j, a_j) in sorted[run.clone()].iter().zip(&at[run]) {
-                        if (a_i - a_j.cast::<Real>()).norm_squared() < r2max && j as usize != i {
-                            let r_ij = positions[i] - positions[j as usize];
+                        let pair =
+                            ((a_i - a_j.cast::<Real>()).norm_squared() < r2max) & (j as usize != i);
+                        if k < js.len() {
                             js[k] = j;
-                            values[k] = KernelValues::new(kernel, &r_ij);
-                            k += 1;
                         }
+                        k += usize::from(pair);
                     }
                 });
+                for (v, &j) in values.iter_mut().zip(js.iter()) {
+                    *v = KernelValues::new(kernel, &(positions[i] - positions[j as usize]));
+                }
             },
         );
     }
@@ -208,11 +215,14 @@ impl<const D: usize> NeighborList<D> {
         // two particles within 2h now were within 2h + |r_i − a_i| + |r_j − a_j| of each other
         // there, under the radius while every move is under half the skin.
         let (sorted, searched) = (self.grid.sorted(), self.grid.sorted_positions());
+        // The largest squared move, then one square root (monotonic, so the same value as the
+        // largest move).
         let moved = sorted
             .par_iter()
             .zip(searched.par_iter())
-            .map(|(&k, a)| (positions[k as usize] - a.cast::<Real>()).norm())
-            .reduce(|| 0.0, Real::max);
+            .map(|(&k, a)| (positions[k as usize] - a.cast::<Real>()).norm_squared())
+            .reduce(|| 0.0, Real::max)
+            .sqrt();
         let half_skin = 0.5 * (self.radius - self.support);
         if moved >= half_skin {
             self.guard_searches += 1;
