@@ -44,6 +44,31 @@ pub fn dot(a: &[Real], b: &[Real]) -> Real {
     sum_by(a.len(), |k| a[k] * b[k])
 }
 
+/// `x^n` by binary powering, inline: the algorithm of `f64::powi` (compiler-rt's `__powidf2`:
+/// multiply into the result at each set bit of `|n|` while squaring `x`, and `1/r` for `n < 0`),
+/// hence its bits. `powi` with an exponent known only at run time is a call into that function;
+/// in a loop over pairs (the shifting's tensile term `(W/W(Δx))^n`) the call cost more than the
+/// product.
+#[inline]
+pub fn int_pow(x: Real, n: i32) -> Real {
+    let (mut a, mut b, mut r) = (x, n, 1.0);
+    loop {
+        if b & 1 != 0 {
+            r *= a;
+        }
+        b /= 2;
+        if b == 0 {
+            break;
+        }
+        a *= a;
+    }
+    if n < 0 {
+        1.0 / r
+    } else {
+        r
+    }
+}
+
 /// Parallel maximum of `f(k)` over `0..n` (order-independent, hence deterministic); `0` for `n = 0`.
 pub fn max_by<F>(n: usize, f: F) -> Real
 where
@@ -270,6 +295,21 @@ pub(crate) mod testing {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn int_pow_has_the_bits_of_powi() {
+        let mut g = testing::Lcg(7);
+        for _ in 0..2000 {
+            let x = 4.0 * g.uniform() - 2.0;
+            for n in -9..=12 {
+                assert_eq!(
+                    int_pow(x, n).to_bits(),
+                    x.powi(std::hint::black_box(n)).to_bits()
+                );
+            }
+        }
+        assert_eq!(int_pow(0.0, 0), 1.0);
+    }
+
     use super::*;
 
     #[test]

@@ -2,7 +2,7 @@
 //! keep the particle distribution regular, followed by a Taylor correction of the velocity.
 
 use crate::kernel::Kernel;
-use crate::math::{min_symmetric_eigenvalue, Matrix, Real, Vector};
+use crate::math::{int_pow, min_symmetric_eigenvalue, Matrix, Real, Vector};
 use crate::neighbors::NeighborList;
 use crate::operators::{guarded_inverse, ma_terms, Correction};
 use rayon::prelude::*;
@@ -317,7 +317,7 @@ impl Shifting {
                         continue;
                     }
                     n_near += 1;
-                    let tensile = 1.0 + r * (g.w() / w_dx).powi(n);
+                    let tensile = 1.0 + r * int_pow(g.w() / w_dx, n);
                     grad_c += g.r_ij()
                         * (volume * tensile * repulsive_factor(g.f(), g.r2(), inner, slope_inner));
                     moment -= g.grad() * g.r_ij().transpose() * volume;
