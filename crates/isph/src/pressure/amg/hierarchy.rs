@@ -23,7 +23,7 @@
 use super::aggregation::{threshold, Aggregation};
 use super::dense::DenseLu;
 use super::galerkin::{galerkin, GalerkinScratch, Transpose};
-use super::smoother::{presmooth, sweep, Blocks, Sweep};
+use super::smoother::{correct_and_postsmooth, presmooth, sweep, Blocks, Sweep};
 use crate::math::dot;
 use crate::pressure::csr::Csr;
 use crate::team::Team;
@@ -270,8 +270,8 @@ impl SmoothedAggregation {
             } else {
                 (&*level_a, b, x)
             };
-            p.mul_add_in(team, &coarse[0].x, x);
-            sweep(team, op, blocks, inv_diag, b, x, old, Sweep::Backward);
+            let correction = (&*p, &coarse[0].x[..]);
+            correct_and_postsmooth(team, op, blocks, inv_diag, b, correction, x, old);
         }
     }
 

@@ -149,14 +149,49 @@ pub fn sweep(
     dir: Sweep,
 ) {
     debug_assert_eq!(blocks.split.len(), a.n_rows());
-    let parallel = a.nnz() >= PARALLEL_ENTRIES;
-    if parallel {
+    if a.nnz() >= PARALLEL_ENTRIES {
         let x = &*x;
         team.rows(old, |i, o| *o = x[i]);
     } else {
         old.copy_from_slice(x);
     }
-    let old = &*old;
+    relax(team, a, blocks, inv_diag, b, x, old, dir);
+}
+
+/// The post-smoothing of a V-cycle: the coarse correction `x ← x + P x_c` and one backward
+/// [`sweep`], with the sweep's copy of the old values made in the correction's pass (one pass
+/// over `x` fewer). The same bits as `P`'s product added to `x`, then [`sweep`].
+#[allow(clippy::too_many_arguments)]
+pub fn correct_and_postsmooth(
+    team: &Team,
+    a: &Csr,
+    blocks: &Blocks,
+    inv_diag: &[f64],
+    b: &[f64],
+    (p, coarse_x): (&Csr, &[f64]),
+    x: &mut [f64],
+    old: &mut [f64],
+) {
+    debug_assert_eq!(blocks.split.len(), a.n_rows());
+    team.rows2(x, old, |i, x, o| {
+        *x += p.row_dot(i, coarse_x);
+        *o = *x;
+    });
+    relax(team, a, blocks, inv_diag, b, x, old, Sweep::Backward);
+}
+
+/// The relaxation of [`sweep`], with `old` holding `x` from before it.
+#[allow(clippy::too_many_arguments)]
+fn relax(
+    team: &Team,
+    a: &Csr,
+    blocks: &Blocks,
+    inv_diag: &[f64],
+    b: &[f64],
+    x: &mut [f64],
+    old: &[f64],
+    dir: Sweep,
+) {
     let relax_block = |lo: usize, xs: &mut [f64]| {
         let hi = lo + xs.len();
         let mut relax = |i: usize| {
@@ -173,7 +208,7 @@ pub fn sweep(
     };
     let start = &blocks.start;
     let block = |c: usize| start[c]..start[c + 1];
-    if parallel {
+    if a.nnz() >= PARALLEL_ENTRIES {
         team.for_each(x, blocks.count, block, |_, lo, xs| relax_block(lo, xs));
     } else {
         for c in 0..blocks.count {
