@@ -248,7 +248,6 @@ fn corrected_velocity_gradient<const D: usize, I: Fn(usize) -> bool>(
     Some(s * guarded_inverse(&m, c)?)
 }
 
-/// The vector `B_ij = W_ij e_ij / (|e_ij|² + η²)` of the Ma (2008) gradient,
 /// Corrected gradient of a scalar at particle `i` over the neighbours `include` admits (Ma 2008;
 /// eq. 3.5): `(∇φ)_i = M_i⁻¹ Σ_j w_ij (φ_j − φ_i)` with the regularised weights of
 /// [`ma_weight`]. `None` where the guard rejects `M_i` (see [`moment_inverse`]).
@@ -268,6 +267,7 @@ pub fn scalar_gradient<const D: usize, I: Fn(usize) -> bool>(
     Some(guarded_inverse(&m, c)? * s)
 }
 
+/// The vector `B_ij = W_ij e_ij / (|e_ij|² + η²)` of the Ma (2008) gradient,
 /// `e_ij = r_j − r_i = −r_ij` [m⁻ᴰ⁻¹].
 #[inline]
 pub fn ma_weight<const D: usize>(g: &PairGeometry<D>, eta2: Real) -> Vector<D> {

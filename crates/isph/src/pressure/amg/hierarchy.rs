@@ -23,7 +23,7 @@
 use super::aggregation::{threshold, Aggregation};
 use super::dense::DenseLu;
 use super::galerkin::{galerkin, GalerkinScratch, Transpose};
-use super::smoother::{correct_and_postsmooth, presmooth, sweep, Blocks, Sweep};
+use super::smoother::{correct_and_postsmooth, presmooth, sweep, Blocks, Sweep, System};
 use crate::math::dot;
 use crate::pressure::csr::Csr;
 use crate::team::Team;
@@ -249,7 +249,17 @@ impl SmoothedAggregation {
             } else {
                 (&*level_a, b, x)
             };
-            presmooth(team, op, blocks, inv_diag, b, x, res);
+            presmooth(
+                team,
+                &System {
+                    a: op,
+                    blocks,
+                    inv_diag,
+                    b,
+                },
+                x,
+                res,
+            );
             restrict.mul_vec(team, p, res, &mut coarse[0].b);
         }
         self.solve_coarsest(team, a, r, z);
@@ -270,8 +280,13 @@ impl SmoothedAggregation {
             } else {
                 (&*level_a, b, x)
             };
-            let correction = (&*p, &coarse[0].x[..]);
-            correct_and_postsmooth(team, op, blocks, inv_diag, b, correction, x, old);
+            let system = System {
+                a: op,
+                blocks,
+                inv_diag,
+                b,
+            };
+            correct_and_postsmooth(team, &system, (&*p, &coarse[0].x[..]), x, old);
         }
     }
 
@@ -294,9 +309,15 @@ impl SmoothedAggregation {
             return;
         }
         x.fill(0.0);
+        let system = System {
+            a: op,
+            blocks,
+            inv_diag,
+            b,
+        };
         for _ in 0..COARSE_SWEEPS {
-            sweep(team, op, blocks, inv_diag, b, x, old, Sweep::Forward);
-            sweep(team, op, blocks, inv_diag, b, x, old, Sweep::Backward);
+            sweep(team, &system, x, old, Sweep::Forward);
+            sweep(team, &system, x, old, Sweep::Backward);
         }
     }
 }

@@ -12,7 +12,7 @@
 //! about 20 neighbours, and the rows near a block's edge see old values (see [`BLOCKS`]).
 //! Repeated entries of a row add up, so the assembly's matrix is smoothed as it is.
 
-use crate::math::par_rows_mut;
+use crate::math::{no_data, par_rows_mut};
 use crate::pressure::csr::{sparse_dot, Csr};
 use crate::team::Team;
 
@@ -134,65 +134,96 @@ fn move_to_front(cols: &mut [u32], vals: &mut [f64], keep: impl Fn(u32) -> bool)
     k
 }
 
-/// One hybrid Gauss–Seidel sweep on `A x = b` (module documentation) on `team`, with `a`
-/// arranged by `blocks` ([`Blocks::arrange`]); `inv_diag[i] = 1 / a_ii` (`0` skips the row),
-/// `old` is scratch of `x`'s length. Allocates nothing.
-#[allow(clippy::too_many_arguments)]
-pub fn sweep(
-    team: &Team,
-    a: &Csr,
-    blocks: &Blocks,
-    inv_diag: &[f64],
-    b: &[f64],
-    x: &mut [f64],
-    old: &mut [f64],
-    dir: Sweep,
-) {
-    debug_assert_eq!(blocks.split.len(), a.n_rows());
-    if a.nnz() >= PARALLEL_ENTRIES {
-        let x = &*x;
-        team.rows(old, |i, o| *o = x[i]);
-    } else {
-        old.copy_from_slice(x);
+/// The system one level's smoother works on: `A x = b` with `a` arranged by `blocks`
+/// ([`Blocks::arrange`]) and `inv_diag[i] = 1 / a_ii` (`0` skips the row).
+#[derive(Clone, Copy, Debug)]
+pub struct System<'a> {
+    /// The level's operator.
+    pub a: &'a Csr,
+    /// Its row blocks.
+    pub blocks: &'a Blocks,
+    /// `1 / a_ii`, `0` where `a_ii = 0`.
+    pub inv_diag: &'a [f64],
+    /// The right-hand side.
+    pub b: &'a [f64],
+}
+
+impl System<'_> {
+    /// Whether the level is large enough to sweep its blocks in parallel
+    /// ([`PARALLEL_ENTRIES`]).
+    fn parallel(&self) -> bool {
+        self.a.nnz() >= PARALLEL_ENTRIES
     }
-    relax(team, a, blocks, inv_diag, b, x, old, dir);
+
+    /// Runs `f(first_row, x_block, y_block)` for each block's rows of two row vectors: on the
+    /// team for a large level, else block after block on this thread (the same result).
+    fn each_block<T: Send, U: Send>(
+        &self,
+        team: &Team,
+        x: &mut [T],
+        y: &mut [U],
+        f: impl Fn(usize, &mut [T], &mut [U]) + Sync,
+    ) {
+        let start = &self.blocks.start;
+        let block = |c: usize| start[c]..start[c + 1];
+        if self.parallel() {
+            team.for_each2(x, y, self.blocks.count, block, |_, lo, xs, ys| {
+                f(lo, xs, ys)
+            });
+        } else {
+            for c in 0..self.blocks.count {
+                f(start[c], &mut x[block(c)], &mut y[block(c)]);
+            }
+        }
+    }
+
+    /// Runs `f(i, &mut y[i])` for every row: on the team for a large level, else on this
+    /// thread.
+    fn each_row(&self, team: &Team, y: &mut [f64], f: impl Fn(usize, &mut f64) + Sync) {
+        if self.parallel() {
+            team.rows(y, f);
+        } else {
+            y.iter_mut().enumerate().for_each(|(i, v)| f(i, v));
+        }
+    }
+}
+
+/// One hybrid Gauss–Seidel sweep on `system` (module documentation) on `team`; `old` is
+/// scratch of `x`'s length. Allocates nothing.
+pub fn sweep(team: &Team, system: &System<'_>, x: &mut [f64], old: &mut [f64], dir: Sweep) {
+    debug_assert_eq!(system.blocks.split.len(), system.a.n_rows());
+    let x_now = &*x;
+    system.each_row(team, old, |i, o| *o = x_now[i]);
+    relax(team, system, x, old, dir);
 }
 
 /// The post-smoothing of a V-cycle: the coarse correction `x ← x + P x_c` and one backward
 /// [`sweep`], with the sweep's copy of the old values made in the correction's pass (one pass
 /// over `x` fewer). The same bits as `P`'s product added to `x`, then [`sweep`].
-#[allow(clippy::too_many_arguments)]
 pub fn correct_and_postsmooth(
     team: &Team,
-    a: &Csr,
-    blocks: &Blocks,
-    inv_diag: &[f64],
-    b: &[f64],
+    system: &System<'_>,
     (p, coarse_x): (&Csr, &[f64]),
     x: &mut [f64],
     old: &mut [f64],
 ) {
-    debug_assert_eq!(blocks.split.len(), a.n_rows());
+    debug_assert_eq!(system.blocks.split.len(), system.a.n_rows());
     team.rows2(x, old, |i, x, o| {
         *x += p.row_dot(i, coarse_x);
         *o = *x;
     });
-    relax(team, a, blocks, inv_diag, b, x, old, Sweep::Backward);
+    relax(team, system, x, old, Sweep::Backward);
 }
 
 /// The relaxation of [`sweep`], with `old` holding `x` from before it.
-#[allow(clippy::too_many_arguments)]
-fn relax(
-    team: &Team,
-    a: &Csr,
-    blocks: &Blocks,
-    inv_diag: &[f64],
-    b: &[f64],
-    x: &mut [f64],
-    old: &[f64],
-    dir: Sweep,
-) {
-    let relax_block = |lo: usize, xs: &mut [f64]| {
+fn relax(team: &Team, system: &System<'_>, x: &mut [f64], old: &[f64], dir: Sweep) {
+    let System {
+        a,
+        blocks,
+        inv_diag,
+        b,
+    } = *system;
+    let relax_block = |lo: usize, xs: &mut [f64], _: &mut [()]| {
         let hi = lo + xs.len();
         let mut relax = |i: usize| {
             let (cols, vals) = a.row(i);
@@ -206,15 +237,7 @@ fn relax(
             Sweep::Backward => (lo..hi).rev().for_each(&mut relax),
         }
     };
-    let start = &blocks.start;
-    let block = |c: usize| start[c]..start[c + 1];
-    if a.nnz() >= PARALLEL_ENTRIES {
-        team.for_each(x, blocks.count, block, |_, lo, xs| relax_block(lo, xs));
-    } else {
-        for c in 0..blocks.count {
-            relax_block(start[c], &mut x[block(c)]);
-        }
-    }
+    system.each_block(team, x, &mut no_data(old.len()), relax_block);
 }
 
 /// The pre-smoothing of a V-cycle: one forward hybrid sweep from `x = 0` ([`sweep`]) and the
@@ -226,21 +249,17 @@ fn relax(
 /// res_i = t_i − Σ_{j≥i in the own block, or j in another} a_ij x_j      (the new x)
 /// ```
 /// `res` is `b − A x` with the additions in another order, exactly so where `a_ii = 0` (the row
-/// keeps `x_i = 0`). `a` is arranged by `blocks` ([`Blocks::arrange`]), `inv_diag[i] = 1 / a_ii`
-/// (`0` skips the row). The blocks fix the result, so it is bit-identical at any thread count.
+/// keeps `x_i = 0`). The blocks fix the result, so it is bit-identical at any thread count.
 /// Allocates nothing.
-pub fn presmooth(
-    team: &Team,
-    a: &Csr,
-    blocks: &Blocks,
-    inv_diag: &[f64],
-    b: &[f64],
-    x: &mut [f64],
-    res: &mut [f64],
-) {
+pub fn presmooth(team: &Team, system: &System<'_>, x: &mut [f64], res: &mut [f64]) {
+    let System {
+        a,
+        blocks,
+        inv_diag,
+        b,
+    } = *system;
     debug_assert_eq!(blocks.split.len(), a.n_rows());
-    let parallel = a.nnz() >= PARALLEL_ENTRIES;
-    let relax_block = |lo: usize, xs: &mut [f64], ts: &mut [f64]| {
+    system.each_block(team, x, res, |lo, xs, ts| {
         for k in 0..xs.len() {
             let i = lo + k;
             let (cols, vals) = a.row(i);
@@ -249,35 +268,53 @@ pub fn presmooth(
             ts[k] = t;
             xs[k] = t * inv_diag[i];
         }
-    };
-    let start = &blocks.start;
-    let block = |c: usize| start[c]..start[c + 1];
-    if parallel {
-        team.for_each2(x, res, blocks.count, block, |_, lo, xs, ts| {
-            relax_block(lo, xs, ts)
-        });
-    } else {
-        for c in 0..blocks.count {
-            relax_block(start[c], &mut x[block(c)], &mut res[block(c)]);
-        }
-    }
+    });
     let x = &*x;
-    let rest = |i: usize, t: &mut f64| {
+    system.each_row(team, res, |i, t| {
         let (cols, vals) = a.row(i);
         let left = blocks.split[i].lower as usize;
         *t -= sparse_dot(&cols[left..], &vals[left..], |j, a| a * x[j as usize]);
-    };
-    if parallel {
-        team.rows(res, rest);
-    } else {
-        res.iter_mut().enumerate().for_each(|(i, t)| rest(i, t));
-    }
+    });
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::pressure::csr::tests::to_dense;
+
+    /// One [`sweep`] of `x` on a team of its own.
+    fn sweep_once(system: &System<'_>, x: &mut [f64], dir: Sweep) {
+        let mut old = vec![0.0; x.len()];
+        crate::team::run(|t| sweep(t, system, x, &mut old, dir));
+    }
+
+    /// [`presmooth`] from NaN-filled vectors (every value must be written).
+    fn presmoothed(system: &System<'_>) -> (Vec<f64>, Vec<f64>) {
+        let n = system.a.n_rows();
+        let (mut x, mut res) = (vec![f64::NAN; n], vec![f64::NAN; n]);
+        crate::team::run(|t| presmooth(t, system, &mut x, &mut res));
+        (x, res)
+    }
+
+    /// A forward [`sweep`] from zero, then the residual in a pass of its own.
+    fn sweep_then_residual(system: &System<'_>) -> (Vec<f64>, Vec<f64>) {
+        let n = system.a.n_rows();
+        let (mut x, mut old, mut res) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        crate::team::run(|t| {
+            sweep(t, system, &mut x, &mut old, Sweep::Forward);
+            system.a.residual_in(t, system.b, &x, &mut res);
+        });
+        (x, res)
+    }
+
+    fn sys<'a>(a: &'a Csr, blocks: &'a Blocks, inv_diag: &'a [f64], b: &'a [f64]) -> System<'a> {
+        System {
+            a,
+            blocks,
+            inv_diag,
+            b,
+        }
+    }
 
     /// The 1D Laplacian `[-1, 2, -1]` on `n` rows, each row's entries in column order.
     fn laplacian_1d(n: usize) -> Csr {
@@ -319,13 +356,12 @@ mod tests {
         let inv = [0.25, 0.25, 0.25];
         let b = [1.0, 2.0, 3.0];
         let mut x = vec![0.0; 3];
-        let mut old = vec![0.0; 3];
-        crate::team::run(|t| sweep(t, &a, &blocks, &inv, &b, &mut x, &mut old, Sweep::Forward));
+        sweep_once(&sys(&a, &blocks, &inv, &b), &mut x, Sweep::Forward);
         let x0 = 0.25;
         let x1 = (2.0 + x0) / 4.0;
         let x2 = (3.0 + x1) / 4.0;
         assert_eq!(x, vec![x0, x1, x2]);
-        crate::team::run(|t| sweep(t, &a, &blocks, &inv, &b, &mut x, &mut old, Sweep::Backward));
+        sweep_once(&sys(&a, &blocks, &inv, &b), &mut x, Sweep::Backward);
         let y2 = (3.0 + x1) / 4.0;
         let y1 = (2.0 + x0 + y2) / 4.0;
         let y0 = (1.0 + y1) / 4.0;
@@ -350,8 +386,7 @@ mod tests {
         let inv = vec![0.5; n];
         let b = vec![1.0; n];
         let mut x = vec![0.0; n];
-        let mut old = vec![0.0; n];
-        crate::team::run(|t| sweep(t, &a, &blocks, &inv, &b, &mut x, &mut old, Sweep::Forward));
+        sweep_once(&sys(&a, &blocks, &inv, &b), &mut x, Sweep::Forward);
         assert_eq!(x[big], 0.5, "first row of block 2 sees zeros of block 1");
         assert_eq!(x[big + 1], (1.0 + 0.5) / 2.0);
         assert!(x[big - 1] > 0.9, "block 1 is serial Gauss–Seidel");
@@ -428,13 +463,9 @@ mod tests {
             .collect();
         let run = |threads: usize| {
             crate::math::testing::in_pool(threads, || {
-                let (mut x, mut old) = (vec![0.0; n], vec![0.0; n]);
-                crate::team::run(|t| {
-                    sweep(t, &a, &blocks, &inv, &b, &mut x, &mut old, Sweep::Forward)
-                });
-                crate::team::run(|t| {
-                    sweep(t, &a, &blocks, &inv, &b, &mut x, &mut old, Sweep::Backward)
-                });
+                let mut x = vec![0.0; n];
+                sweep_once(&sys(&a, &blocks, &inv, &b), &mut x, Sweep::Forward);
+                sweep_once(&sys(&a, &blocks, &inv, &b), &mut x, Sweep::Backward);
                 x
             })
         };
@@ -485,28 +516,10 @@ mod tests {
         let b: Vec<f64> = (0..n)
             .map(|i| ((i * 7919) % 1000) as f64 / 500.0 - 1.0)
             .collect();
-        let presmoothed = |threads: usize| {
-            crate::math::testing::in_pool(threads, || {
-                let (mut x, mut res) = (vec![f64::NAN; n], vec![f64::NAN; n]);
-                crate::team::run(|t| presmooth(t, &a, &blocks, &inv, &b, &mut x, &mut res));
-                (x, res)
-            })
-        };
-        let (x, res) = presmoothed(2);
-        let (mut x_ref, mut old, mut res_ref) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-        crate::team::run(|t| {
-            sweep(
-                t,
-                &a,
-                &blocks,
-                &inv,
-                &b,
-                &mut x_ref,
-                &mut old,
-                Sweep::Forward,
-            );
-            a.residual_in(t, &b, &x_ref, &mut res_ref);
-        });
+        let system = sys(&a, &blocks, &inv, &b);
+        let on = |threads| crate::math::testing::in_pool(threads, || presmoothed(&system));
+        let (x, res) = on(2);
+        let (x_ref, res_ref) = sweep_then_residual(&system);
         assert_eq!(x, x_ref, "the sweep from zero");
         assert_eq!(x[7], 0.0);
         // The same sums in another order: rounding of the terms, about 10 of size 1 a row.
@@ -521,8 +534,8 @@ mod tests {
         }
         assert_eq!(res[7], res_ref[7], "a skipped row's residual");
         assert!(res.iter().any(|&r| r != 0.0));
-        let one = presmoothed(1);
-        assert_eq!(one, presmoothed(3));
+        let one = on(1);
+        assert_eq!(one, on(3));
         assert_eq!(one, (x, res));
         // Small levels run serially, with the same result.
         let m = 3 * MIN_BLOCK;
@@ -531,22 +544,8 @@ mod tests {
         small_blocks.arrange(&mut small);
         assert!(small.nnz() < PARALLEL_ENTRIES);
         let (inv, b) = (vec![0.5; m], vec![1.0; m]);
-        let (mut x, mut res) = (vec![0.0; m], vec![0.0; m]);
-        let (mut x_ref, mut old, mut res_ref) = (vec![0.0; m], vec![0.0; m], vec![0.0; m]);
-        crate::team::run(|t| {
-            presmooth(t, &small, &small_blocks, &inv, &b, &mut x, &mut res);
-            sweep(
-                t,
-                &small,
-                &small_blocks,
-                &inv,
-                &b,
-                &mut x_ref,
-                &mut old,
-                Sweep::Forward,
-            );
-            small.residual_in(t, &b, &x_ref, &mut res_ref);
-        });
+        let system = sys(&small, &small_blocks, &inv, &b);
+        let ((x, res), (x_ref, res_ref)) = (presmoothed(&system), sweep_then_residual(&system));
         assert_eq!(x, x_ref);
         assert!(res
             .iter()
