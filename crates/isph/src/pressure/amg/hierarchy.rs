@@ -10,8 +10,9 @@
 //!
 //! **V-cycle** `z = M⁻¹ r` from `z = 0`: on each level one forward hybrid Gauss–Seidel sweep
 //! ([`super::smoother`]) and the residual after it, both in one pass over the level's entries
-//! ([`super::smoother::presmooth`]), the residual restricted by `R_k`; the coarsest level solved; on the way
-//! up the correction `P_k x_{k+1}` added and one backward sweep. Every kernel is a parallel gather
+//! ([`super::smoother::presmooth`]), the residual restricted by `R_k`; the coarsest level
+//! solved; on the way up the correction `P_k x_{k+1}` added and one backward sweep
+//! ([`super::smoother::correct_and_postsmooth`]). Every kernel is a parallel gather
 //! over fixed row blocks, so the result is bit-identical at any thread count, and every vector
 //! belongs to the hierarchy, so a cycle allocates nothing.
 //!
