@@ -104,7 +104,33 @@ fn run_validate(names: &[String], out: PathBuf, quick: bool, ablation: bool) -> 
     }
 }
 
+/// Fixes glibc's mmap threshold at its initial 128 KiB.
+///
+/// glibc raises the threshold to the size of each mmapped block that is freed, up to 32 MiB.
+/// After the first steps had freed a few buffers of a megabyte or more, the buffers that still
+/// grow (the neighbour list, the PPE matrix, the AMG levels) came from the heap instead: a
+/// grown copy took new pages, while the freed block stayed resident for blocks that never
+/// came. With the threshold fixed, every large buffer is its own mapping, given back when
+/// freed and grown in place by `mremap`. Peer dam break at Δx = 0.01 m, 2 threads, peak
+/// resident memory per particle: 1081 → 1038 bytes over the first 400 steps, 1113 → 1083
+/// over the whole 0.5 s (`isph bench`). Small blocks are not affected, and a warmed-up
+/// step allocates nothing, so the mapping calls cost no time in the step.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+#[allow(unsafe_code)] // one call into the C library; the workspace denies `unsafe` elsewhere
+fn fix_mmap_threshold() {
+    const THRESHOLD: libc::c_int = 128 * 1024;
+    // SAFETY: `mallopt` only sets an allocator parameter; it is called before any thread of
+    // ours exists and takes no pointers.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, THRESHOLD);
+    }
+}
+
+#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+fn fix_mmap_threshold() {}
+
 fn main() -> ExitCode {
+    fix_mmap_threshold();
     let cli = Cli::parse();
     match execute(cli) {
         Ok(()) => ExitCode::SUCCESS,
