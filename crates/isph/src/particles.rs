@@ -179,25 +179,18 @@ impl<const D: usize> Particles<D> {
 
     /// Re-orders the fluid range: the fluid particle now at fluid-local index `k` moves from
     /// fluid-local index `order[k]`. `scratch` is reused between calls (no allocation once warm).
-    pub fn reorder_fluid(&mut self, order: &[u32], scratch: &mut ReorderScratch<D>) {
+    pub fn reorder_fluid(&mut self, order: &[u32], scratch: &mut ReorderScratch) {
         let f = self.fluid();
         debug_assert_eq!(order.len(), f.len());
-        permute(&mut self.position[f.clone()], order, &mut scratch.vectors);
-        permute(&mut self.velocity[f.clone()], order, &mut scratch.vectors);
-        permute(
-            &mut self.position_star[f.clone()],
-            order,
-            &mut scratch.vectors,
-        );
-        permute(
-            &mut self.velocity_star[f.clone()],
-            order,
-            &mut scratch.vectors,
-        );
-        permute(&mut self.pressure[f.clone()], order, &mut scratch.reals);
-        permute(&mut self.density[f.clone()], order, &mut scratch.reals);
-        permute(&mut self.free_surface[f.clone()], order, &mut scratch.flags);
-        permute(&mut self.id[f], order, &mut scratch.ids);
+        let done = &mut scratch.done;
+        permute(&mut self.position[f.clone()], order, done);
+        permute(&mut self.velocity[f.clone()], order, done);
+        permute(&mut self.position_star[f.clone()], order, done);
+        permute(&mut self.velocity_star[f.clone()], order, done);
+        permute(&mut self.pressure[f.clone()], order, done);
+        permute(&mut self.density[f.clone()], order, done);
+        permute(&mut self.free_surface[f.clone()], order, done);
+        permute(&mut self.id[f], order, done);
     }
 }
 
@@ -237,17 +230,70 @@ impl<const D: usize> Particles<D> {
     }
 }
 
-/// Reusable buffers for [`Particles::reorder_fluid`].
+/// Reusable buffer for [`Particles::reorder_fluid`]: which places a permutation has filled.
 #[derive(Clone, Debug, Default)]
-pub struct ReorderScratch<const D: usize> {
-    vectors: Vec<Vector<D>>,
-    reals: Vec<Real>,
-    flags: Vec<bool>,
-    ids: Vec<u64>,
+pub struct ReorderScratch {
+    done: Vec<bool>,
 }
 
-fn permute<T: Copy>(values: &mut [T], order: &[u32], tmp: &mut Vec<T>) {
-    tmp.clear();
-    tmp.extend(order.iter().map(|&k| values[k as usize]));
-    values.copy_from_slice(tmp);
+/// `values[k] ← values[order[k]]` for every `k`, in place: one cycle of the permutation after
+/// another, with one value held aside per cycle. A copy of each field (33 bytes a fluid
+/// particle over all fields) was the buffer that raised the peak memory at the first re-ordering
+/// (1.05 MB at step 50 of the peer dam break at Δx = 0.01 m); `done` takes one byte.
+fn permute<T: Copy>(values: &mut [T], order: &[u32], done: &mut Vec<bool>) {
+    done.clear();
+    done.resize(values.len(), false);
+    for start in 0..values.len() {
+        if done[start] {
+            continue;
+        }
+        let first = values[start];
+        let mut k = start;
+        loop {
+            done[k] = true;
+            let from = order[k] as usize;
+            if from == start {
+                values[k] = first;
+                break;
+            }
+            values[k] = values[from];
+            k = from;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::testing::Lcg;
+
+    /// The in-place permutation gives the gather `values[k] = old[order[k]]` on random
+    /// permutations (Fisher–Yates) of several cycle structures, the identity and a single swap.
+    #[test]
+    fn permute_in_place_is_the_gather() {
+        let mut rng = Lcg(7);
+        let mut done = Vec::new();
+        for n in [0, 1, 2, 5, 64, 1000] {
+            let mut orders = vec![(0..n as u32).collect::<Vec<u32>>()];
+            if n >= 2 {
+                let mut swap: Vec<u32> = (0..n as u32).collect();
+                swap.swap(0, n - 1);
+                orders.push(swap);
+            }
+            for _ in 0..3 {
+                let mut order: Vec<u32> = (0..n as u32).collect();
+                for k in (1..n).rev() {
+                    order.swap(k, rng.below(k + 1));
+                }
+                orders.push(order);
+            }
+            for order in orders {
+                let old: Vec<u64> = (0..n as u64).map(|v| 1000 + 3 * v).collect();
+                let mut values = old.clone();
+                permute(&mut values, &order, &mut done);
+                let gathered: Vec<u64> = order.iter().map(|&k| old[k as usize]).collect();
+                assert_eq!(values, gathered, "n = {n}, order {order:?}");
+            }
+        }
+    }
 }

@@ -193,7 +193,7 @@ struct Scratch<const D: usize> {
     assembly: Assembly,
     solver: BiCgStab,
     order: Vec<u32>,
-    reorder: ReorderScratch<D>,
+    reorder: ReorderScratch,
     shift: ShiftScratch<D>,
     occupies: Vec<bool>,
     eddy: Vec<Real>,
