@@ -16,8 +16,10 @@ pub struct CellGrid<const D: usize> {
     origin: [Real; D],
     cell_size: Real,
     dims: [usize; D],
-    /// `cell_start[c]..cell_start[c + 1]` indexes `sorted` for cell `c`.
-    cell_start: Vec<usize>,
+    /// `cell_start[c]..cell_start[c + 1]` indexes `sorted` for cell `c` (`u32` as the particle
+    /// indices: the grid spans the whole tank, 24 k cells at Δx = 0.01 m in the peer dam break,
+    /// and two `usize` arrays over them were 15 bytes a particle).
+    cell_start: Vec<u32>,
     /// Particle indices ordered by cell, then by index (stable counting sort).
     sorted: Vec<u32>,
     /// Cell of each particle (`u32`: a grid of more cells would not fit in memory anyway).
@@ -26,7 +28,6 @@ pub struct CellGrid<const D: usize> {
     /// `positions[sorted[k]]`. A search reads its candidates from a few contiguous runs of them
     /// ([`Self::for_each_run`]); 8 bytes a particle in 2D (issue 5 keeps a particle under 1 KiB).
     sorted_positions: Vec<SVector<f32, D>>,
-    counts: Vec<usize>,
 }
 
 impl<const D: usize> Default for CellGrid<D> {
@@ -39,7 +40,6 @@ impl<const D: usize> Default for CellGrid<D> {
             sorted: Vec::new(),
             cell_of: Vec::new(),
             sorted_positions: Vec::new(),
-            counts: Vec::new(),
         }
     }
 }
@@ -66,22 +66,29 @@ impl<const D: usize> CellGrid<D> {
             .for_each(|(cell, p)| {
                 *cell = linear_index(&cell_coords(p, &origin, cell_size, &dims), &dims) as u32
             });
-        self.counts.clear();
-        self.counts.resize(n_cells, 0);
+        // Counting sort in `cell_start` alone: the counts go to `cell_start[c + 1]` and are
+        // summed into the cell starts; the scatter advances `cell_start[c]` past each particle
+        // it places, so that it ends as the start of cell `c + 1`, and one shift puts every
+        // start back in its place.
+        let cell_start = &mut self.cell_start;
+        cell_start.clear();
+        cell_start.resize(n_cells + 1, 0);
         for &c in &self.cell_of {
-            self.counts[c as usize] += 1;
+            cell_start[c as usize + 1] += 1;
         }
-        self.cell_start.clear();
-        self.cell_start.push(0);
-        self.cell_start.extend_from_slice(&self.counts);
-        crate::math::accumulate(&mut self.cell_start);
-        self.counts.copy_from_slice(&self.cell_start[..n_cells]);
+        let mut total = 0;
+        for start in cell_start.iter_mut() {
+            total += *start;
+            *start = total;
+        }
         self.sorted.resize(positions.len(), 0);
         for (i, &c) in self.cell_of.iter().enumerate() {
-            let c = c as usize;
-            self.sorted[self.counts[c]] = i as u32;
-            self.counts[c] += 1;
+            let next = &mut cell_start[c as usize];
+            self.sorted[*next as usize] = i as u32;
+            *next += 1;
         }
+        cell_start.copy_within(0..n_cells, 1);
+        cell_start[0] = 0;
         self.sorted_positions
             .resize(positions.len(), SVector::<f32, D>::zeros());
         self.sorted_positions
@@ -140,7 +147,7 @@ impl<const D: usize> CellGrid<D> {
             let first = linear_index(&cell, &self.dims);
             cell[0] = x_hi as usize;
             let last = linear_index(&cell, &self.dims);
-            f(self.cell_start[first]..self.cell_start[last + 1]);
+            f(self.cell_start[first] as usize..self.cell_start[last + 1] as usize);
         }
     }
 }
