@@ -171,7 +171,6 @@ enum SurfaceRule {
 /// Reusable shifting buffers.
 #[derive(Clone, Debug, Default)]
 pub struct ShiftScratch<const D: usize> {
-    shift: Vec<Vector<D>>,
     /// The Taylor corrections `(∇u)_i δr_i` and `(∇P)_i · δr_i`, formed where the gradients are
     /// (storing the gradients took 24 more bytes a fluid particle in 2D).
     velocity_correction: Vec<Vector<D>>,
@@ -284,19 +283,21 @@ impl Shifting {
         let inner = 2.0 * h / 3.0;
         let slope_inner = kernel.derivative(inner);
         let cap = max_shift * spacing;
-        scratch.shift.resize(fluid.len(), Vector::<D>::zeros());
         scratch
             .velocity_correction
             .resize(fluid.len(), Vector::<D>::zeros());
         scratch.pressure_correction.resize(fluid.len(), 0.0);
         let (vel, pres): (&[Vector<D>], &[Real]) = (velocity, pressure);
-        let n_tangential: usize = scratch
-            .shift
+        // The shift goes straight into `position`: the sums read the pair geometry of the
+        // neighbour list, never `position` (a buffer of the shifts took 16 bytes a fluid
+        // particle in 2D). Velocity and pressure are read at the neighbours, so their
+        // corrections wait in `scratch` until every particle has been through.
+        let (n_tangential, max_shift) = position[fluid.clone()]
             .par_iter_mut()
             .zip(scratch.velocity_correction.par_iter_mut())
             .zip(scratch.pressure_correction.par_iter_mut())
             .enumerate()
-            .map(|(k, ((shift, du), dp))| {
+            .map(|(k, ((x, du), dp))| {
                 let i = f0 + k;
                 let row = list.row(i);
                 // One pass over the row for every sum: the concentration gradient and the
@@ -322,18 +323,17 @@ impl Shifting {
                         * (volume * tensile * repulsive_factor(g.f(), g.r2(), inner, slope_inner));
                     moment -= g.grad() * g.r_ij().transpose() * volume;
                 }
-                *shift = Vector::<D>::zeros();
                 *du = Vector::<D>::zeros();
                 *dp = 0.0;
                 if n_near <= D {
-                    return 0;
+                    return (0, 0.0);
                 }
                 let near_surface = match rule {
                     SurfaceRule::DivR(threshold) => free_surface[i] || moment.trace() < threshold,
                     SurfaceRule::Vicinity { splash_lambda } => {
                         let sym = (moment + moment.transpose()) * 0.5;
                         if min_symmetric_eigenvalue(&sym) < splash_lambda {
-                            return 0;
+                            return (0, 0.0);
                         }
                         free_surface[i]
                             || row
@@ -353,34 +353,27 @@ impl Shifting {
                 if len > cap {
                     delta *= cap / len;
                 }
-                *shift = delta;
+                *x += delta;
                 if correct_velocity {
                     *du = grad_u * delta;
                 }
                 let grad_p = guarded_inverse(&p_moment, correction)
                     .map_or_else(Vector::<D>::zeros, |m_inv| m_inv * p_sum);
                 *dp = grad_p.dot(&delta);
-                usize::from(near_surface)
+                (usize::from(near_surface), delta.norm())
             })
-            .sum();
-        let (shift, du, dp) = (
-            &scratch.shift,
-            &scratch.velocity_correction,
-            &scratch.pressure_correction,
-        );
-        position[fluid.clone()]
+            .reduce(|| (0, 0.0), |a, b| (a.0 + b.0, a.1.max(b.1)));
+        let (du, dp) = (&scratch.velocity_correction, &scratch.pressure_correction);
+        velocity[fluid.clone()]
             .par_iter_mut()
-            .zip(velocity[fluid.clone()].par_iter_mut())
             .zip(pressure[fluid].par_iter_mut())
             .enumerate()
-            .for_each(|(k, ((x, u), p))| {
-                *x += shift[k];
+            .for_each(|(k, (u, p))| {
                 if correct_velocity {
                     *u += du[k];
                 }
                 *p += dp[k];
             });
-        let max_shift = crate::math::max_by(shift.len(), |k| shift[k].norm());
         ShiftReport {
             max_shift,
             n_tangential,
