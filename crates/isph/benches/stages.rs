@@ -125,11 +125,11 @@ impl Case {
             0..n,
             &mut div,
         );
-        let mut source = vec![0.0; n];
+        let mut source = div.clone();
         params
             .method
             .source
-            .evaluate(report.dt, RHO0, &p.density, &div, &mut source);
+            .evaluate(report.dt, RHO0, &p.density, &mut source);
         let mut eddy = vec![0.0; n];
         let fluid = p.fluid();
         params.method.turbulence.eddy_viscosity(
@@ -415,13 +415,13 @@ fn stages(c: &mut Criterion) {
             case.report.dt,
         );
         let density = operator_density(params, &p.density);
-        let (div, source) = (&mut case.reals, &mut case.source);
+        let div = &mut case.reals;
         b.iter(|| {
             operators::divergence(list, p.mass, density, &p.velocity_star, 0..n, div);
             params
                 .method
                 .source
-                .evaluate(dt, params.rest_density, &p.density, div, source);
+                .evaluate(dt, params.rest_density, &p.density, div);
         });
     });
     stage(c, "ppe/assemble", cases, |b, case| {

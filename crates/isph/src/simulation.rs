@@ -186,8 +186,10 @@ pub const BLOW_UP_SPEED_RATIO: Real = 50.0;
 struct Scratch<const D: usize> {
     /// The viscous term of S2 (fluid); after S7 with `gradient` the collision model's snapshot.
     viscous: Vec<Vector<D>>,
-    divergence: Vec<Real>,
+    /// `∇·u*` of S4, turned into the PPE source `b` in place.
     source: Vec<Real>,
+    /// Largest `|∇·u*|` over interior fluid particles, from S4 [s⁻¹].
+    max_divergence: Real,
     /// The pressure gradient of S7 (fluid).
     gradient: Vec<Vector<D>>,
     assembly: Assembly,
@@ -384,8 +386,8 @@ impl<const D: usize> Simulation<D> {
         self.time = t_next;
         self.steps += 1;
         let n_removed = self.remove_spilled()?;
-        let (max_divergence, max_density_error) = self.incompressibility_errors();
-        Ok((n_removed, max_divergence, max_density_error))
+        let max_density_error = self.density_error();
+        Ok((n_removed, self.scratch.max_divergence, max_density_error))
     }
 
     /// Sets the floating-body coupling (eq. 12.4).
@@ -574,10 +576,11 @@ impl<const D: usize> Simulation<D> {
         )
     }
 
-    /// S4: `∇·u*` at `r*` (eq. 3.2) and the mixed source `b` (eq. 6.1).
+    /// S4: `∇·u*` at `r*` (eq. 3.2), its largest value over the interior fluid for the report,
+    /// and the mixed source `b` (eq. 6.1) in its place.
     fn evaluate_source(&mut self, dt: Real) {
         let n = self.particles.len();
-        let mut div = std::mem::take(&mut self.scratch.divergence);
+        let mut div = std::mem::take(&mut self.scratch.source);
         div.resize(n, 0.0);
         operators::divergence(
             &self.neighbors,
@@ -597,16 +600,21 @@ impl<const D: usize> Simulation<D> {
                 &mut div[fluid],
             );
         }
-        let s = &mut self.scratch;
-        s.source.resize(n, 0.0);
-        self.params.method.source.evaluate(
-            dt,
-            self.params.rest_density,
-            &self.particles.density,
-            &div,
-            &mut s.source,
-        );
-        s.divergence = div;
+        let p = &self.particles;
+        let fluid = p.fluid();
+        self.scratch.max_divergence = max_by(fluid.len(), |k| {
+            let i = fluid.start + k;
+            if p.free_surface[i] {
+                0.0
+            } else {
+                div[i].abs()
+            }
+        });
+        self.params
+            .method
+            .source
+            .evaluate(dt, self.params.rest_density, &p.density, &mut div);
+        self.scratch.source = div;
     }
 
     /// S5: PPE rows by particle kind (eq. 6.2–6.5).
@@ -786,24 +794,18 @@ impl<const D: usize> Simulation<D> {
         }
     }
 
-    /// Largest `|∇·u*|` [s⁻¹] and `|ρ*/ρ0 − 1|` [-] over interior fluid particles of this step.
-    fn incompressibility_errors(&self) -> (Real, Real) {
+    /// Largest `|ρ*/ρ0 − 1|` [-] over interior fluid particles of this step.
+    fn density_error(&self) -> Real {
         let p = &self.particles;
         let f0 = p.fluid().start;
-        let n = p.fluid().len();
         let rho0 = self.params.rest_density;
-        let interior = |k: usize| !p.free_surface[f0 + k];
-        let div = &self.scratch.divergence;
-        (
-            max_by(n, |k| if interior(k) { div[f0 + k].abs() } else { 0.0 }),
-            max_by(n, |k| {
-                if interior(k) {
-                    (p.density[f0 + k] / rho0 - 1.0).abs()
-                } else {
-                    0.0
-                }
-            }),
-        )
+        max_by(p.fluid().len(), |k| {
+            if p.free_surface[f0 + k] {
+                0.0
+            } else {
+                (p.density[f0 + k] / rho0 - 1.0).abs()
+            }
+        })
     }
 
     /// Kinetic energy `½ m Σ |u|²` and potential energy `−m Σ g·r` of the fluid [J, per metre of

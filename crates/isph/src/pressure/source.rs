@@ -36,21 +36,17 @@ impl Source {
         }
     }
 
-    /// Fills `out[i] = α (ρ0 − ρ*_i)/(ρ0 Δt²) + (1 − α) (∇·u*)_i / Δt` [s⁻²] (theory.md eq. 6.1)
-    /// from the predicted density `density` [kg m⁻³] and velocity divergence `divergence` [s⁻¹].
-    pub fn evaluate(
-        &self,
-        dt: Real,
-        rho0: Real,
-        density: &[Real],
-        divergence: &[Real],
-        out: &mut [Real],
-    ) {
+    /// Turns the velocity divergence `values[i] = (∇·u*)_i` [s⁻¹] into the source
+    /// `values[i] = α (ρ0 − ρ*_i)/(ρ0 Δt²) + (1 − α) (∇·u*)_i / Δt` [s⁻²] (theory.md eq. 6.1),
+    /// with the predicted density `density` [kg m⁻³]. In place: the divergence is not needed
+    /// after it, and one array less is 8 bytes a particle.
+    pub fn evaluate(&self, dt: Real, rho0: Real, density: &[Real], values: &mut [Real]) {
         let alpha = self.alpha();
-        out.par_iter_mut()
-            .zip(density.par_iter().zip(divergence.par_iter()))
-            .for_each(|(b, (&rho, &div))| {
-                *b = alpha * (rho0 - rho) / (rho0 * dt * dt) + (1.0 - alpha) * div / dt;
+        values
+            .par_iter_mut()
+            .zip(density.par_iter())
+            .for_each(|(b, &rho)| {
+                *b = alpha * (rho0 - rho) / (rho0 * dt * dt) + (1.0 - alpha) * *b / dt;
             });
     }
 }
