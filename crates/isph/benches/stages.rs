@@ -437,8 +437,9 @@ fn stages(c: &mut Criterion) {
         // `rebuild_interval` solves (theory.md §6.5).
         let mut amg = AmgPreconditioner::default();
         let a = &mut case.assembly.matrix;
+        let mut work = vec![0.0; a.n_rows()];
         b.iter(|| {
-            amg.prepare(a, 1, Coarsening::SmoothedAggregation)
+            amg.prepare(a, 1, Coarsening::SmoothedAggregation, &mut work)
                 .expect("AMG setup")
         })
     });

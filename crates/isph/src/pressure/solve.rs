@@ -341,7 +341,7 @@ impl BiCgStab {
                 coarsening,
             } => {
                 self.amg
-                    .prepare(a, rebuild_interval, coarsening)
+                    .prepare(a, rebuild_interval, coarsening, &mut self.t)
                     .map_err(|message| SolveError::Preconditioner { message })?;
                 true
             }

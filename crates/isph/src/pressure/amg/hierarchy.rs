@@ -52,12 +52,13 @@ struct Level {
     /// `P_k` (rows of this level × rows of the next), `R_k = P_kᵀ`.
     p: Csr,
     r: Transpose,
-    /// Correction and right-hand side (empty on level 0, whose are the caller's `z` and `r`),
-    /// residual and the smoother's copy.
+    /// Correction and right-hand side (empty on level 0, whose are the caller's `z` and `r`).
     x: Vec<f64>,
     b: Vec<f64>,
+    /// The residual on the way down, the smoother's copy of old values on the way up (the
+    /// residual is restricted before the copy is needed: one vector serves both, 8 bytes a
+    /// particle on level 0).
     res: Vec<f64>,
-    old: Vec<f64>,
 }
 
 impl Level {
@@ -65,7 +66,7 @@ impl Level {
     /// the smoother and fills `inv_diag` from it (level 0).
     fn fit(&mut self, a: &mut Csr) {
         let n = a.n_rows();
-        for v in [&mut self.res, &mut self.old, &mut self.inv_diag] {
+        for v in [&mut self.res, &mut self.inv_diag] {
             v.clear();
             v.resize(n, 0.0);
         }
@@ -153,8 +154,14 @@ pub struct SmoothedAggregation {
 
 impl SmoothedAggregation {
     /// Builds the hierarchy of `a` (square), whose rows it arranges for the smoother
-    /// ([`Blocks::arrange`]: the same matrix, each row's entries in another order).
-    pub fn setup(&mut self, a: &mut Csr) {
+    /// ([`Blocks::arrange`]: the same matrix, each row's entries in another order). `work` is
+    /// scratch of at least `a`'s rows for the spectral-radius estimates (the caller's: a Krylov
+    /// vector that is free while the preconditioner is set up).
+    ///
+    /// # Panics
+    /// If `work` is shorter than `a`'s rows.
+    pub fn setup(&mut self, a: &mut Csr, work: &mut [f64]) {
+        assert!(work.len() >= a.n_rows(), "AMG setup: work vector too short");
         if self.levels.is_empty() {
             self.levels.push(Level::default());
         }
@@ -179,7 +186,6 @@ impl SmoothedAggregation {
                 p,
                 r,
                 res,
-                old,
                 ..
             } = &mut fine[k];
             let a = &*a;
@@ -189,7 +195,7 @@ impl SmoothedAggregation {
             if m == 0 || 10 * m > 9 * n {
                 break;
             }
-            let rho = spectral_radius(op, inv_diag, res, old);
+            let rho = spectral_radius(op, inv_diag, res, &mut work[..n]);
             self.aggregation
                 .prolongator(op, inv_diag, rho, p, &mut self.marker);
             r.build(p, m, &mut self.marker);
@@ -273,7 +279,7 @@ impl SmoothedAggregation {
                 p,
                 x,
                 b,
-                old,
+                res,
                 ..
             } = &mut fine[k];
             let (op, b, x): (&Csr, &[f64], &mut [f64]) = if k == 0 {
@@ -287,7 +293,7 @@ impl SmoothedAggregation {
                 inv_diag,
                 b,
             };
-            correct_and_postsmooth(team, &system, (&*p, &coarse[0].x[..]), x, old);
+            correct_and_postsmooth(team, &system, (&*p, &coarse[0].x[..]), x, res);
         }
     }
 
@@ -300,7 +306,7 @@ impl SmoothedAggregation {
             blocks,
             x,
             b,
-            old,
+            res,
             ..
         } = &mut self.levels[k];
         let (op, b, x): (&Csr, &[f64], &mut [f64]) =
@@ -317,8 +323,8 @@ impl SmoothedAggregation {
             b,
         };
         for _ in 0..COARSE_SWEEPS {
-            sweep(team, &system, x, old, Sweep::Forward);
-            sweep(team, &system, x, old, Sweep::Backward);
+            sweep(team, &system, x, res, Sweep::Forward);
+            sweep(team, &system, x, res, Sweep::Backward);
         }
     }
 }
@@ -356,7 +362,7 @@ mod tests {
     fn a_small_system_is_solved_exactly_on_one_level() {
         let mut a = poisson(12); // 144 rows ≤ COARSE_SIZE
         let mut amg = SmoothedAggregation::default();
-        amg.setup(&mut a);
+        amg.setup(&mut a, &mut [0.0; 144]);
         assert_eq!(amg.shape(&a).len(), 1);
         let r: Vec<f64> = (0..144).map(|i| (i as f64 * 0.37).sin()).collect();
         let mut z = vec![0.0; 144];
@@ -371,7 +377,7 @@ mod tests {
         let m = 80;
         let mut a = poisson(m);
         let mut amg = SmoothedAggregation::default();
-        amg.setup(&mut a);
+        amg.setup(&mut a, &mut vec![0.0; m * m]);
         let shape = amg.shape(&a);
         assert!(shape.len() >= 2, "{shape:?}");
         for pair in shape.windows(2) {

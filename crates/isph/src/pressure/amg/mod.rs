@@ -78,6 +78,7 @@ impl AmgPreconditioner {
     /// none (or one of the other kind), if its size differs from `a`'s, or if it has served
     /// `rebuild_interval` solves (`≥ 1`). Our smoothed aggregation reorders the entries within
     /// each of `a`'s rows for its smoother (the matrix stays the same; [`smoother::Blocks`]).
+    /// `work` (at least `a`'s rows) is scratch for the setup.
     ///
     /// # Errors
     /// The setup's message when it fails (only the Ruge–Stüben crate reports failures).
@@ -86,6 +87,7 @@ impl AmgPreconditioner {
         a: &mut Csr,
         rebuild_interval: usize,
         coarsening: Coarsening,
+        work: &mut [f64],
     ) -> Result<(), String> {
         let n = a.n_rows();
         let stale =
@@ -93,7 +95,7 @@ impl AmgPreconditioner {
         if stale {
             self.built = None;
             match coarsening {
-                Coarsening::SmoothedAggregation => self.aggregation.setup(a),
+                Coarsening::SmoothedAggregation => self.aggregation.setup(a, work),
                 Coarsening::RugeStuben => self.ruge_stuben.setup(a)?,
             }
             self.built = Some(coarsening);
