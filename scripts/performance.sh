@@ -49,17 +49,22 @@ bench() {
   tail -n 1 "$OUT/$tag.txt" | sed "s/^{/{\"tag\":\"$tag\",\"idle_before_pct\":$idle,/" >> "$OUT/isph.jsonl"
 }
 
-# 1. Scaling: N, steps timed after 3 warm-up steps.
-SIZES="10000:20 100000:10"
-[ "$QUICK" = 1 ] || SIZES="$SIZES 1000000:3"
+# 1. Scaling: N:steps:runs, steps timed after 3 warm-up steps. A 20-step run at 10 k particles
+# takes half a second and its wall time scattered by 1.5x between runs on this machine (2-thread
+# 16.8 / 24.9 ms a step in two runs back to back): such rows are run several times and the table
+# keeps the fastest (the iterations are the same in every run).
+SIZES="10000:20:5 100000:10:2"
+[ "$QUICK" = 1 ] || SIZES="$SIZES 1000000:3:1"
 [ "$PEERS_ONLY" = 1 ] && SIZES=""
 for size in $SIZES; do
-  n=${size%%:*} k=${size##*:}
+  IFS=: read -r n k runs <<< "$size"
   for pre in amg:10 amg-rs:10 jacobi; do
     # A Jacobi solve at 1 M particles takes thousands of iterations: not run.
     [ "$n" = 1000000 ] && [ "$pre" = jacobi ] && continue
-    for t in 1 2; do
-      bench "scale_n${n}_${pre/:/}_t$t" "$t" --particles "$n" --steps "$k" --preconditioner "$pre"
+    for run in $(seq "$runs"); do
+      for t in 1 2; do
+        bench "scale_n${n}_${pre/:/}_t${t}_r$run" "$t" --particles "$n" --steps "$k" --preconditioner "$pre"
+      done
     done
   done
 done

@@ -53,11 +53,27 @@ def ms_per_step(row, seconds):
     return 1e3 * seconds / max(row["steps"], 1)
 
 
+def fastest_runs(rows):
+    """The fastest of the repeated runs of each (N, preconditioner, threads), in first-seen
+    order, each with "runs", the number of runs it was chosen from."""
+    groups = {}
+    for r in rows:
+        groups.setdefault((r["n_fluid"], r["preconditioner"], r["threads"]), []).append(r)
+    kept = []
+    for runs in groups.values():
+        best = dict(min(runs, key=lambda r: r["wall_s"] / max(r["steps"], 1)))
+        best["runs"] = len(runs)
+        kept.append(best)
+    return kept
+
+
 def scaling_section(rows):
-    out = ["## Scaling (isph bench, peer dam break resized, steps timed after 3 warm-up steps)", ""]
-    out.append("| fluid N | all particles | PPE | threads | steps | ms/step | "
+    rows = fastest_runs(rows)
+    out = ["## Scaling (isph bench, peer dam break resized, steps timed after 3 warm-up steps; "
+           "the fastest of `runs` runs)", ""]
+    out.append("| fluid N | all particles | PPE | threads | steps | runs | ms/step | "
                + " | ".join(MAIN_STAGES) + " | other | PPE it/step | PPE rows / entries | pairs/particle | bytes/particle | fluid particle-steps/s | 2-thread speed-up |")
-    out.append("|" + "---|" * (14 + len(MAIN_STAGES) - 1))
+    out.append("|" + "---|" * (15 + len(MAIN_STAGES) - 1))
     by_key = {}
     for r in rows:
         by_key[(r["n_fluid"], r["preconditioner"], r["threads"])] = r
@@ -69,8 +85,8 @@ def scaling_section(rows):
         if r["threads"] == 2 and (r["n_fluid"], r["preconditioner"], 1) in by_key:
             one = by_key[(r["n_fluid"], r["preconditioner"], 1)]
             speedup = "%.2f×" % ((one["wall_s"] / one["steps"]) / (r["wall_s"] / r["steps"]))
-        out.append("| %d | %d | %s | %d | %d | %.1f | %s | %.1f | %.1f | %d / %d | %s | %s | %.3g | %s |" % (
-            r["n_fluid"], r["n_particles"], r["preconditioner"], r["threads"], r["steps"],
+        out.append("| %d | %d | %s | %d | %d | %d | %.1f | %s | %.1f | %.1f | %d / %d | %s | %s | %.3g | %s |" % (
+            r["n_fluid"], r["n_particles"], r["preconditioner"], r["threads"], r["steps"], r["runs"],
             ms_per_step(r, r["wall_s"]), " | ".join("%.1f" % m for m in main), other,
             r["ppe_iterations_mean"], r["ppe_rows"], r["ppe_nonzeros"],
             "%.1f" % r["pairs_per_particle"] if "pairs_per_particle" in r else "–",
