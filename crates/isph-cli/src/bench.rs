@@ -29,7 +29,7 @@ pub struct BenchOptions {
 pub struct BenchReport {
     /// Case name.
     pub case: String,
-    /// Particle spacing Δx [m].
+    /// Particle spacing Δx \[m\].
     pub spacing: Real,
     /// Fluid particles at the start.
     pub n_fluid: usize,
@@ -41,11 +41,11 @@ pub struct BenchReport {
     pub preconditioner: String,
     /// Timed steps.
     pub steps: usize,
-    /// Simulated time covered by the timed steps [s].
+    /// Simulated time covered by the timed steps \[s\].
     pub simulated: Real,
-    /// Wall-clock time of the timed steps [s].
+    /// Wall-clock time of the timed steps \[s\].
     pub wall: f64,
-    /// Wall-clock time to build the particles and the first neighbour list [s].
+    /// Wall-clock time to build the particles and the first neighbour list \[s\].
     pub setup: f64,
     /// Seconds per stage over the timed steps, in step order.
     pub stages: Vec<(&'static str, f64)>,
@@ -64,7 +64,7 @@ pub struct BenchReport {
     /// the skin since the step's search.
     pub guard_searches: usize,
     /// Peak resident memory of the process above its resident size before the case was built,
-    /// per particle [bytes] (`None` where `/proc/self/status` is not available).
+    /// per particle \[bytes\] (`None` where `/proc/self/status` is not available).
     pub bytes_per_particle: Option<f64>,
     /// STREAM-like triad bandwidth `a = b + s c` over 3 × 64 MiB arrays, best of 5, counting
     /// 24 bytes per element [GB/s].

@@ -29,9 +29,9 @@ pub struct Case {
     /// Free text shown by `isph check` and in outputs.
     #[serde(default)]
     pub title: String,
-    /// Simulated end time [s].
+    /// Simulated end time \[s\].
     pub end_time: Real,
-    /// Interval between outputs (VTK frames and probe rows) [s]. Default: end_time / 100.
+    /// Interval between outputs (VTK frames and probe rows) \[s\]. Default: end_time / 100.
     pub output_interval: Option<Real>,
     /// Fluid properties and gravity.
     #[serde(default)]
@@ -103,7 +103,7 @@ impl Default for FluidProps {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ParticleSpec {
-    /// Particle spacing Δx [m] (required).
+    /// Particle spacing Δx \[m\] (required).
     pub spacing: Real,
     /// Smoothing ratio h/Δx [-], in [1.0, 2.0]. Default 1.2.
     #[serde(default = "default_smoothing_ratio")]
@@ -114,13 +114,13 @@ fn default_smoothing_ratio() -> Real {
     1.2
 }
 
-/// An axis-aligned box by its corners [m].
+/// An axis-aligned box by its corners \[m\].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BoxSpec {
-    /// Lower corner [m].
+    /// Lower corner \[m\].
     pub min: Vec<Real>,
-    /// Upper corner [m].
+    /// Upper corner \[m\].
     pub max: Vec<Real>,
 }
 
@@ -128,9 +128,9 @@ pub struct BoxSpec {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RegionSpec {
-    /// Lower corner [m].
+    /// Lower corner \[m\].
     pub min: Vec<Real>,
-    /// Upper corner [m].
+    /// Upper corner \[m\].
     pub max: Vec<Real>,
     /// Initial velocity [m s⁻¹]. Default zero.
     pub velocity: Option<Vec<Real>>,
@@ -146,7 +146,7 @@ pub struct TimeSpec {
     pub viscous: Real,
     /// Body-force coefficient C_f [-]. Default 0.25.
     pub force: Real,
-    /// Largest time step Δt_max [s]. Default 1e-3.
+    /// Largest time step Δt_max \[s\]. Default 1e-3.
     pub dt_max: Real,
     /// Velocity scale u_ref [m s⁻¹]: the floor below and the blow-up guard (50 u_ref). Default
     /// 2 √(g H) with H the height of the tallest fluid region.
@@ -186,7 +186,7 @@ pub struct SolverSpec {
     /// once in six; Jacobi at 1e-8 costs hundreds of iterations more).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rel_tol: Option<Real>,
-    /// Absolute residual floor (row-scaled system) [Pa]. Default 1e-9.
+    /// Absolute residual floor (row-scaled system) \[Pa\]. Default 1e-9.
     pub abs_tol: Real,
     /// Iteration cap. Default 2000.
     pub max_iters: usize,
@@ -356,11 +356,11 @@ impl Default for OutputSpec {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct ProbeSpecs {
-    /// `[[probes.pressure]]`: pressure [Pa] at a point.
+    /// `[[probes.pressure]]`: pressure \[Pa\] at a point.
     pub pressure: Vec<PressureProbe>,
-    /// `[[probes.elevation]]`: free-surface elevation [m] at a horizontal station.
+    /// `[[probes.elevation]]`: free-surface elevation \[m\] at a horizontal station.
     pub elevation: Vec<ElevationProbe>,
-    /// `[[probes.front]]`: surge-front position [m].
+    /// `[[probes.front]]`: surge-front position \[m\].
     pub front: Vec<FrontProbe>,
 }
 
@@ -370,11 +370,11 @@ pub struct ProbeSpecs {
 pub struct PressureProbe {
     /// Column name in `probes.csv`.
     pub name: String,
-    /// Point [m]; inside the tank (faces included). A point on a tank face or on the surface of
+    /// Point \[m\]; inside the tank (faces included). A point on a tank face or on the surface of
     /// a fixed structure is a wall sensor, read from the wall particles (docs/theory.md
     /// eq. 9.1b); elsewhere the pressure is interpolated from the fluid particles (eq. 9.1).
     pub position: Vec<Real>,
-    /// Size of a wall sensor (diameter or side) [m], ≥ 0; the reading is the mean over it.
+    /// Size of a wall sensor (diameter or side) \[m\], ≥ 0; the reading is the mean over it.
     /// Only for a wall sensor. Default 0 (a point).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sensor_size: Option<Real>,
@@ -397,7 +397,7 @@ impl PressureProbe {
 pub struct ElevationProbe {
     /// Column name in `probes.csv`.
     pub name: String,
-    /// Horizontal coordinate(s) of the station [m] (D − 1 values); inside the tank.
+    /// Horizontal coordinate(s) of the station \[m\] (D − 1 values); inside the tank.
     pub x: Vec<Real>,
 }
 
@@ -407,14 +407,14 @@ pub struct ElevationProbe {
 pub struct FrontProbe {
     /// Column name in `probes.csv`.
     pub name: String,
-    /// Only fluid below this height counts [m]. Default: tank bottom + a tenth of the tallest
+    /// Only fluid below this height counts \[m\]. Default: tank bottom + a tenth of the tallest
     /// fluid region.
     pub max_height: Option<Real>,
     /// Minimum fluid neighbours of a counted particle (ignores droplets). Default 3.
     #[serde(default = "default_min_neighbors")]
     pub min_neighbors: usize,
-    /// Compare with Martin & Moyce (1952): give the column width a [m] and the back wall position
-    /// [m]; the run then writes `<name>_martin_moyce.png` and `<name>_martin_moyce.csv`.
+    /// Compare with Martin & Moyce (1952): give the column width a \[m\] and the back wall position
+    /// \[m\]; the run then writes `<name>_martin_moyce.png` and `<name>_martin_moyce.csv`.
     pub martin_moyce: Option<MartinMoyce>,
 }
 
@@ -426,9 +426,9 @@ fn default_min_neighbors() -> usize {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MartinMoyce {
-    /// Column width a [m].
+    /// Column width a \[m\].
     pub column_width: Real,
-    /// Position of the back wall the front is measured from [m].
+    /// Position of the back wall the front is measured from \[m\].
     pub wall: Real,
 }
 
@@ -575,7 +575,7 @@ pub struct Resolved<const D: usize> {
     pub params: Params<D>,
     /// Probes with their names, in `probes.csv` column order.
     pub probes: Vec<(String, Probe<D>)>,
-    /// Output interval [s].
+    /// Output interval \[s\].
     pub output_interval: Real,
     /// Rigid bodies (tank, paddle, structures) and the damping zone.
     pub flume: BodySetup,
@@ -587,12 +587,12 @@ pub fn vector<const D: usize>(v: &[Real]) -> Vector<D> {
 }
 
 impl Case {
-    /// Output interval with its default [s].
+    /// Output interval with its default \[s\].
     pub fn output_interval(&self) -> Real {
         self.output_interval.unwrap_or(self.end_time / 100.0)
     }
 
-    /// Height of the tallest fluid region [m] (the depth scale H_ref).
+    /// Height of the tallest fluid region \[m\] (the depth scale H_ref).
     pub fn depth_scale(&self) -> Real {
         let d = self.dimension;
         self.fluid_region
@@ -602,7 +602,7 @@ impl Case {
     }
 
     /// Default height below which a front tracker counts fluid: a tenth of the tallest fluid
-    /// region above the tank bottom [m].
+    /// region above the tank bottom \[m\].
     pub fn default_front_height(&self) -> Real {
         self.tank.min[self.dimension - 1] + 0.1 * self.depth_scale()
     }

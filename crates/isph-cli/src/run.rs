@@ -42,17 +42,17 @@ pub struct RunSummary {
     pub n_fluid: usize,
     /// All particles.
     pub n_particles: usize,
-    /// Wall-clock time of the stepping loop [s].
+    /// Wall-clock time of the stepping loop \[s\].
     pub wall_seconds: Real,
     /// Steps whose PPE solve missed its tolerance.
     pub unconverged_steps: usize,
     /// Probe names, in column order.
     pub probe_names: Vec<String>,
-    /// Probe rows: output time [s] and one value per probe.
+    /// Probe rows: output time \[s\] and one value per probe.
     pub probe_rows: Vec<(Real, Vec<Real>)>,
     /// Column names of `bodies.csv` after `time` (empty when nothing moves or carries a load).
     pub body_columns: Vec<String>,
-    /// Rows of `bodies.csv`: output time [s] and one value per column.
+    /// Rows of `bodies.csv`: output time \[s\] and one value per column.
     pub body_rows: Vec<(Real, Vec<Real>)>,
 }
 

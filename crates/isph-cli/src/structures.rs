@@ -20,10 +20,10 @@ pub struct WavemakerSpec {
     /// `"piston"` (horizontal translation) or `"flap"` (rotation about a hinge).
     #[serde(rename = "type")]
     pub kind: PaddleType,
-    /// Flap hinge height above the bed [m], in [0, depth). Default 0 (hinged at the bed).
+    /// Flap hinge height above the bed \[m\], in [0, depth). Default 0 (hinged at the bed).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub hinge_height: Option<Real>,
-    /// Still-water depth at the paddle h [m] for the wavemaker theory. Default: the height of
+    /// Still-water depth at the paddle h \[m\] for the wavemaker theory. Default: the height of
     /// the tallest fluid region.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub depth: Option<Real>,
@@ -46,37 +46,37 @@ pub enum PaddleType {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum PaddleMotion {
-    /// Regular waves of height `height` [m] and period `period` [s] (or `wavelength` [m]) by
+    /// Regular waves of height `height` \[m\] and period `period` \[s\] (or `wavelength` \[m\]) by
     /// first-order (Biesel) wavemaker theory, ramped up over `ramp_periods` periods (default 2).
     Regular {
-        /// Target wave height H [m].
+        /// Target wave height H \[m\].
         height: Real,
-        /// Wave period T [s] (give this or `wavelength`).
+        /// Wave period T \[s\] (give this or `wavelength`).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         period: Option<Real>,
-        /// Wavelength L [m] (give this or `period`).
+        /// Wavelength L \[m\] (give this or `period`).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         wavelength: Option<Real>,
         /// Periods of the start-up ramp [-], ≥ 0. Default 2.
         #[serde(default = "default_ramp")]
         ramp_periods: Real,
     },
-    /// A solitary wave of height `height` [m] by Goring's (1978) piston motion (piston only).
+    /// A solitary wave of height `height` \[m\] by Goring's (1978) piston motion (piston only).
     Solitary {
-        /// Target wave height H [m], in (0, 0.6 h].
+        /// Target wave height H \[m\], in (0, 0.6 h].
         height: Real,
     },
     /// `X(t) = amplitude sin(2π t / period)`, ramped over `ramp_periods` (default 0).
     Sinusoidal {
-        /// Amplitude at the still-water level [m].
+        /// Amplitude at the still-water level \[m\].
         amplitude: Real,
-        /// Period [s].
+        /// Period \[s\].
         period: Real,
         /// Periods of the start-up ramp [-]. Default 0.
         #[serde(default)]
         ramp_periods: Real,
     },
-    /// A CSV time series: columns `time` [s] and `displacement` [m] (piston) or `angle` [rad,
+    /// A CSV time series: columns `time` \[s\] and `displacement` \[m\] (piston) or `angle` [rad,
     /// positive when the top moves towards the water] (flap). Relative paths are relative to
     /// the case file.
     Table {
@@ -93,7 +93,7 @@ fn default_ramp() -> Real {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TankMotionSpec {
-    /// Centre of rotation at rest [m]. Default the tank's bottom centre.
+    /// Centre of rotation at rest \[m\]. Default the tank's bottom centre.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pivot: Option<Vec<Real>>,
     /// The motion.
@@ -107,19 +107,19 @@ pub enum RigidMotionSpec {
     /// `X(t) = amplitude sin(ωt)`, `θ(t) = angle_amplitude sin(ωt)`, `ω = 2π/period`, with an
     /// optional ramp.
     Sinusoidal {
-        /// Translation amplitude [m], one value per axis. Default zero.
+        /// Translation amplitude \[m\], one value per axis. Default zero.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         amplitude: Option<Vec<Real>>,
-        /// Rotation amplitude [rad], counter-clockwise in x–z. Default 0.
+        /// Rotation amplitude \[rad\], counter-clockwise in x–z. Default 0.
         #[serde(default)]
         angle_amplitude: Real,
-        /// Period [s].
+        /// Period \[s\].
         period: Real,
         /// Periods of the start-up ramp [-]. Default 0.
         #[serde(default)]
         ramp_periods: Real,
     },
-    /// A CSV time series with columns `time` [s], `x` [m], `z` [m], `angle` [rad].
+    /// A CSV time series with columns `time` \[s\], `x` \[m\], `z` \[m\], `angle` \[rad\].
     Table {
         /// The CSV file (relative to the case file).
         file: PathBuf,
@@ -132,13 +132,13 @@ pub enum RigidMotionSpec {
 pub struct StructureSpec {
     /// Name (prefix of its columns in `bodies.csv`).
     pub name: String,
-    /// A rectangle by its corners [m].
+    /// A rectangle by its corners \[m\].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rectangle: Option<RectSpec>,
-    /// A polygon by its vertices [[x, z], …] [m] (either orientation).
+    /// A polygon by its vertices [[x, z], …] \[m\] (either orientation).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub polygon: Option<Vec<Vec<Real>>>,
-    /// Reference point for loads and motion [m]. Default: the centroid (for a floating body
+    /// Reference point for loads and motion \[m\]. Default: the centroid (for a floating body
     /// the centre of gravity).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reference_point: Option<Vec<Real>>,
@@ -151,9 +151,9 @@ pub struct StructureSpec {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RectSpec {
-    /// Lower corner [m].
+    /// Lower corner \[m\].
     pub min: Vec<Real>,
-    /// Upper corner [m].
+    /// Upper corner \[m\].
     pub max: Vec<Real>,
 }
 
@@ -200,14 +200,14 @@ pub struct FloatingSpec {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ReleaseSpec {
-    /// Rotation about the centre of gravity [rad], counter-clockwise (needs `roll` free).
+    /// Rotation about the centre of gravity \[rad\], counter-clockwise (needs `roll` free).
     #[serde(default)]
     pub angle: Real,
-    /// Displacement of the centre of gravity `[dx, dz]` [m] (needs `surge` / `heave` free for a
+    /// Displacement of the centre of gravity `[dx, dz]` \[m\] (needs `surge` / `heave` free for a
     /// non-zero component).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub offset: Option<Vec<Real>>,
-    /// Release time [s] (> 0).
+    /// Release time \[s\] (> 0).
     pub time: Real,
 }
 
@@ -252,9 +252,9 @@ fn all_dofs() -> Vec<Dof> {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DampingSpec {
-    /// x where damping begins [m].
+    /// x where damping begins \[m\].
     pub start: Real,
-    /// x where it reaches full strength [m] (≠ start; `end < start` damps the low-x end).
+    /// x where it reaches full strength \[m\] (≠ start; `end < start` damps the low-x end).
     pub end: Real,
     /// Relaxation rate at full strength γ [s⁻¹], in (0, 1000]. Default 10.
     #[serde(default = "default_strength")]
@@ -285,7 +285,7 @@ impl StructureSpec {
         }
     }
 
-    /// The reference point [m]: given, else the centroid of the shape.
+    /// The reference point \[m\]: given, else the centroid of the shape.
     pub fn reference(&self) -> Vector<2> {
         self.reference_point
             .as_ref()
@@ -321,9 +321,9 @@ pub struct BodySetup {
     pub bodies: Vec<RigidBody<2>>,
     /// Damping zones.
     pub damping: Vec<DampingZone>,
-    /// Largest paddle excursion behind its rest position [m].
+    /// Largest paddle excursion behind its rest position \[m\].
     pub back_travel: Real,
-    /// Largest displacement of any tank point over the run [m] (sloshing), which widens the
+    /// Largest displacement of any tank point over the run \[m\] (sloshing), which widens the
     /// domain box.
     pub tank_excursion: Real,
 }
@@ -900,7 +900,7 @@ fn check_rigid(
     Ok(())
 }
 
-/// Bounding box of a shape [m].
+/// Bounding box of a shape \[m\].
 pub fn shape_bounds(shape: &Shape) -> (Vector<2>, Vector<2>) {
     match shape {
         Shape::Rectangle { min, max } => (*min, *max),

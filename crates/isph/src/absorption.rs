@@ -14,16 +14,16 @@ use rayon::prelude::*;
 /// puts the zone at the low-x end.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DampingZone {
-    /// Where damping begins [m].
+    /// Where damping begins \[m\].
     pub start: Real,
-    /// Where it reaches full strength (the zone continues beyond at full strength) [m].
+    /// Where it reaches full strength (the zone continues beyond at full strength) \[m\].
     pub end: Real,
     /// Relaxation rate `γ` at full strength [s⁻¹].
     pub strength: Real,
 }
 
 impl DampingZone {
-    /// Relaxation factor `exp(−γ s² Δt)` at first coordinate `x` [m] for a step `dt` [s].
+    /// Relaxation factor `exp(−γ s² Δt)` at first coordinate `x` \[m\] for a step `dt` \[s\].
     pub fn factor(&self, x: Real, dt: Real) -> Real {
         let s = ((x - self.start) / (self.end - self.start)).clamp(0.0, 1.0);
         (-self.strength * s * s * dt).exp()

@@ -22,19 +22,19 @@ use std::sync::Arc;
 /// Pose of a rigid body relative to its rest pose.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pose<const D: usize> {
-    /// Translation of the reference point `X` [m].
+    /// Translation of the reference point `X` \[m\].
     pub offset: Vector<D>,
-    /// Rotation about the reference point in the x–z plane `θ` [rad], counter-clockwise.
+    /// Rotation about the reference point in the x–z plane `θ` \[rad\], counter-clockwise.
     pub angle: Real,
 }
 
-/// A prescribed pose as a function of time [s] (defined for every `t`, including `t < 0`).
+/// A prescribed pose as a function of time \[s\] (defined for every `t`, including `t < 0`).
 pub type PoseFn<const D: usize> = Arc<dyn Fn(Real) -> Pose<D> + Send + Sync>;
 
 /// Mass properties and free degrees of freedom of a floating body.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Floating {
-    /// Mass `m` [kg] (per metre of width in 2D).
+    /// Mass `m` \[kg\] (per metre of width in 2D).
     pub mass: Real,
     /// Moment of inertia about the centre of gravity for the x–z rotation `I_G` [kg m²]
     /// (per metre of width in 2D).
@@ -50,7 +50,7 @@ pub struct Hold<const D: usize> {
     /// Pose while held; it should come to rest before `until` (the body is released with the
     /// velocity and acceleration it has then).
     pub pose: PoseFn<D>,
-    /// Release time [s]: the body floats for `t > until`.
+    /// Release time \[s\]: the body floats for `t > until`.
     pub until: Real,
 }
 
@@ -81,7 +81,7 @@ impl<const D: usize> std::fmt::Debug for Motion<D> {
     }
 }
 
-/// Half-width of the central differences that give a prescribed motion's `U` and `U̇` [s]:
+/// Half-width of the central differences that give a prescribed motion's `U` and `U̇` \[s\]:
 /// the truncation error is `δ²/6 |X'''|` (about 10⁻⁸ relative for a wave period of 1 s) and
 /// the round-off `ε |X| / δ²` stays below 10⁻⁹ m s⁻² for strokes under 1 m.
 pub const FD_STEP: Real = 1e-4;
@@ -89,9 +89,9 @@ pub const FD_STEP: Real = 1e-4;
 /// Kinematic state of a rigid body.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RigidState<const D: usize> {
-    /// Translation `X` [m].
+    /// Translation `X` \[m\].
     pub offset: Vector<D>,
-    /// Rotation `θ` [rad].
+    /// Rotation `θ` \[rad\].
     pub angle: Real,
     /// Velocity of the reference point `Ẋ` [m s⁻¹].
     pub velocity: Vector<D>,
@@ -119,7 +119,7 @@ impl<const D: usize> Default for RigidState<D> {
 /// Fluid load on a body: pressure force and moment about its current reference point.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Load<const D: usize> {
-    /// Force on the body [N] (per metre of width in 2D).
+    /// Force on the body \[N\] (per metre of width in 2D).
     pub force: Vector<D>,
     /// Moment about the reference point, counter-clockwise in x–z [N m] (per metre in 2D).
     pub moment: Real,
@@ -139,7 +139,7 @@ impl<const D: usize> Default for Load<D> {
 pub struct RigidBody<const D: usize> {
     /// Name (column prefix in the outputs).
     pub name: String,
-    /// Reference point at rest `o` [m]: the pivot of a prescribed rotation, the centre of
+    /// Reference point at rest `o` \[m\]: the pivot of a prescribed rotation, the centre of
     /// gravity of a floating body, the point moments are taken about.
     pub origin: Vector<D>,
     /// How it moves.
@@ -189,7 +189,7 @@ impl<const D: usize> RigidBody<D> {
         }
     }
 
-    /// Current position of the reference point `o + X` [m].
+    /// Current position of the reference point `o + X` \[m\].
     pub fn reference_point(&self) -> Vector<D> {
         self.origin + self.state.offset
     }

@@ -19,7 +19,7 @@ const CLEARANCE: Real = 0.75;
 /// The nearest face, not the nearest wall particle: on a lattice staircase (a tilted polygon
 /// edge) a fluid particle has two wall particles at exactly Δx, the one straight behind it and a
 /// sideways one whose normal plane passes almost through it. Choosing the sideways one threw the
-/// particle 0.65 Δx off the lattice every step in still water ([`face_distance_squared`]).
+/// particle 0.65 Δx off the lattice every step in still water (`face_distance_squared`).
 ///
 /// The pressure alone keeps interior particles off the walls; free-surface particles carry
 /// `P = 0` and, in thin jets along a wall, nothing else stops them. Returns how many particles

@@ -31,7 +31,7 @@ pub const fn cubic_spline_sigma(d: usize, h: Real) -> Real {
 }
 
 impl<const D: usize> Kernel<D> {
-    /// A kernel with smoothing length `h` [m].
+    /// A kernel with smoothing length `h` \[m\].
     pub fn new(h: Real) -> Self {
         let sigma = cubic_spline_sigma(D, h);
         Self {
@@ -42,12 +42,12 @@ impl<const D: usize> Kernel<D> {
         }
     }
 
-    /// Smoothing length `h` [m].
+    /// Smoothing length `h` \[m\].
     pub fn smoothing_length(&self) -> Real {
         self.h
     }
 
-    /// Support radius `2h` [m].
+    /// Support radius `2h` \[m\].
     pub fn support(&self) -> Real {
         2.0 * self.h
     }

@@ -147,13 +147,13 @@ pub fn laplacian_coefficient<const D: usize>(
 pub struct Correction {
     /// Near-singular guard `ε_M` [-] (method.md §4.2: 1e-2).
     pub epsilon: Real,
-    /// Regularisation `η²` of the weights `W/(|e|² + η²)` [m²], with `η = 0.1 h` as in the
+    /// Regularisation `η²` of the weights `W/(|e|² + η²)` \[m²\], with `η = 0.1 h` as in the
     /// Laplacian (eq. 3.4).
     pub eta2: Real,
 }
 
 impl Correction {
-    /// The guard `epsilon` with `η = 0.1 h` for smoothing length `h` [m].
+    /// The guard `epsilon` with `η = 0.1 h` for smoothing length `h` \[m\].
     pub fn new(epsilon: Real, h: Real) -> Self {
         Self {
             epsilon,
@@ -293,7 +293,7 @@ pub enum Gradient {
 }
 
 /// Gradient of a scalar field `φ` over all neighbours (theory.md eq. 3.5–3.7), written to
-/// `out[k]` for particle `rows.start + k`, with particle mass `m` [kg] and densities `ρ`.
+/// `out[k]` for particle `rows.start + k`, with particle mass `m` \[kg\] and densities `ρ`.
 /// Returns how many rows of the corrected form fell back to the difference form
 /// `Σ_j V_j (φ_j − φ_i) ∇_i W_ij` because the moment matrix failed the guard `ε_M` (`epsilon`).
 #[allow(clippy::too_many_arguments)]

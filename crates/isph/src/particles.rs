@@ -40,11 +40,11 @@ pub struct Particles<const D: usize> {
     pub mass: Real,
     /// Stable particle identity (index at creation), kept through re-ordering.
     pub id: Vec<u64>,
-    /// Position `r^n` [m].
+    /// Position `r^n` \[m\].
     pub position: Vec<Vector<D>>,
     /// Velocity `u^n` [m s⁻¹]; for boundary particles the solid velocity `U`.
     pub velocity: Vec<Vector<D>>,
-    /// Predicted position `r*` [m] (boundary: position at `t^{n+1}`).
+    /// Predicted position `r*` \[m\] (boundary: position at `t^{n+1}`).
     pub position_star: Vec<Vector<D>>,
     /// Predicted velocity `u*` [m s⁻¹].
     pub velocity_star: Vec<Vector<D>>,
@@ -56,7 +56,7 @@ pub struct Particles<const D: usize> {
     pub normal: Vec<Vector<D>>,
     /// For a dummy particle, the index of the wall particle on its normal line; otherwise [`NO_PARTNER`].
     pub wall_partner: Vec<u32>,
-    /// Pressure `P` [Pa].
+    /// Pressure `P` \[Pa\].
     pub pressure: Vec<Real>,
     /// Summation density at the predicted positions `ρ*` [kg m⁻³].
     pub density: Vec<Real>,
@@ -77,7 +77,7 @@ pub struct Particles<const D: usize> {
 pub struct NewParticle<const D: usize> {
     /// Kind of particle.
     pub kind: ParticleKind,
-    /// Position [m].
+    /// Position \[m\].
     pub position: Vector<D>,
     /// Velocity [m s⁻¹].
     pub velocity: Vector<D>,

@@ -8,14 +8,14 @@ use crate::simulation::Simulation;
 /// What a probe measures.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Probe<const D: usize> {
-    /// Pressure [Pa] at a point in the fluid by Shepard-normalised kernel interpolation over the
+    /// Pressure \[Pa\] at a point in the fluid by Shepard-normalised kernel interpolation over the
     /// fluid particles within `2h`: `P(x) = Σ_j P_j V_j W(x − r_j) / Σ_j V_j W(x − r_j)`
     /// (eq. 9.1); `NaN` when no fluid particle is within reach (a dry point).
     Pressure {
-        /// Point [m].
+        /// Point \[m\].
         position: Vector<D>,
     },
-    /// Pressure [Pa] on a wall sensor: the mean over the sensor face of the piecewise-linear
+    /// Pressure \[Pa\] on a wall sensor: the mean over the sensor face of the piecewise-linear
     /// interpolant of the wall particles' pressures along the wall (eq. 9.1b),
     /// `P = Σ_j w_j P_j / Σ_j w_j`, `w_j = Π_k (1/a) ∫_{−a/2}^{a/2} φ((s_k − s_jk)/Δx) ds_k`, with
     /// `φ` the unit hat function, `s_k` the tangential coordinates (axes other than the wall
@@ -23,12 +23,12 @@ pub enum Probe<const D: usize> {
     /// interpolant at the centre. Only the wall layer of the face nearest to the sensor counts.
     /// `NaN` when no wall particle is within `2h`.
     WallPressure {
-        /// Centre of the sensor, on the wall face [m].
+        /// Centre of the sensor, on the wall face \[m\].
         position: Vector<D>,
-        /// Sensor size a (diameter, or side) [m]; 0 for a point.
+        /// Sensor size a (diameter, or side) \[m\]; 0 for a point.
         size: Real,
     },
-    /// Free-surface elevation [m] (the vertical coordinate of the surface) at a horizontal
+    /// Free-surface elevation \[m\] (the vertical coordinate of the surface) at a horizontal
     /// station: the height where the fluid concentration of the open part of the kernel
     /// support, `C_F(p) = Σ_F V W / (1 − Σ_{W∪D} V W)`, first falls below ½ going up from
     /// `bottom` (linear interpolation between samples `Δx/4` apart; eq. 9.2). Dividing by the
@@ -36,17 +36,17 @@ pub enum Probe<const D: usize> {
     /// so a gauge beside a wall reads the run-up; inside a solid `C_F = 1`, so a gauge over a
     /// submerged structure reads the surface above it. A dry station reads about `bottom`.
     Elevation {
-        /// Horizontal coordinates of the station (the first `D − 1` components; the last is ignored) [m].
+        /// Horizontal coordinates of the station (the first `D − 1` components; the last is ignored) \[m\].
         station: Vector<D>,
-        /// Height of the bed below the station, where the scan starts [m].
+        /// Height of the bed below the station, where the scan starts \[m\].
         bottom: Real,
     },
-    /// Surge-front position [m]: the largest first coordinate among fluid particles below
+    /// Surge-front position \[m\]: the largest first coordinate among fluid particles below
     /// `max_height` that have at least `min_neighbors` fluid neighbours within `2h` (isolated
     /// droplets are ignored): "the furthest fluid particle on the bed" of the Martin & Moyce
     /// comparison in the project's validation notes.
     Front {
-        /// Only particles with last coordinate below this height count [m].
+        /// Only particles with last coordinate below this height count \[m\].
         max_height: Real,
         /// Minimum number of fluid neighbours of a counted particle.
         min_neighbors: usize,

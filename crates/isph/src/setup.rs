@@ -11,12 +11,12 @@ use crate::math::{Real, Vector};
 use crate::particles::{NewParticle, ParticleKind, Particles};
 use crate::solids::{solid_particles, Lattice, Shape};
 
-/// An axis-aligned box `[min, max]` [m].
+/// An axis-aligned box `[min, max]` \[m\].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Aabb<const D: usize> {
-    /// Lower corner [m].
+    /// Lower corner \[m\].
     pub min: Vector<D>,
-    /// Upper corner [m].
+    /// Upper corner \[m\].
     pub max: Vector<D>,
 }
 
@@ -30,7 +30,7 @@ impl<const D: usize> Aabb<D> {
 /// A block of fluid to fill, with its initial velocity.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FluidBlock<const D: usize> {
-    /// Region filled with fluid particles (cell centres inside it) [m].
+    /// Region filled with fluid particles (cell centres inside it) \[m\].
     pub region: Aabb<D>,
     /// Initial velocity [m s⁻¹].
     pub velocity: Vector<D>,
@@ -39,7 +39,7 @@ pub struct FluidBlock<const D: usize> {
 /// A solid structure inside the tank: its shape (2D) and the rigid body it belongs to.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SolidSpec {
-    /// Shape in the x–z plane [m].
+    /// Shape in the x–z plane \[m\].
     pub shape: Shape,
     /// Rigid body index (1, 2, …; 0 is the tank).
     pub body: u16,
@@ -48,9 +48,9 @@ pub struct SolidSpec {
 /// Geometry of a case: particle spacing, an open-topped tank, fluid blocks, structures.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Geometry<const D: usize> {
-    /// Particle spacing `Δx` [m].
+    /// Particle spacing `Δx` \[m\].
     pub spacing: Real,
-    /// Inner box of the tank [m]; walls on every face except the top (last axis, max side).
+    /// Inner box of the tank \[m\]; walls on every face except the top (last axis, max side).
     pub tank: Aabb<D>,
     /// Number of dummy layers behind the wall layer (at least `⌈2h/Δx⌉` for full support).
     pub dummy_layers: usize,
@@ -68,7 +68,7 @@ pub struct Geometry<const D: usize> {
 pub struct PaddleSpec {
     /// Rigid body index of the paddle.
     pub body: u16,
-    /// How far the paddle face travels behind its rest position (x < tank.min) [m]: the floor
+    /// How far the paddle face travels behind its rest position (x < tank.min) \[m\]: the floor
     /// is extended by this plus its own dummy depth, so fluid that follows the paddle back
     /// always has a floor under it.
     pub back_travel: Real,

@@ -180,7 +180,7 @@ pub struct ShiftScratch<const D: usize> {
 /// What a shifting pass did.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct ShiftReport {
-    /// Largest `|δr|` [m].
+    /// Largest `|δr|` \[m\].
     pub max_shift: Real,
     /// Particles shifted tangentially only (near the free surface).
     pub n_tangential: usize,
@@ -193,7 +193,7 @@ pub struct ShiftInputs<'a, const D: usize> {
     pub list: &'a NeighborList<D>,
     /// Kernel.
     pub kernel: &'a Kernel<D>,
-    /// Particle spacing Δx [m].
+    /// Particle spacing Δx \[m\].
     pub spacing: Real,
     /// Volume of every particle `m/ρ0` [m^D].
     pub volume: Real,
@@ -207,7 +207,7 @@ pub struct ShiftInputs<'a, const D: usize> {
     pub occupies: &'a [bool],
     /// Corrected-gradient settings for the velocity gradient.
     pub correction: Correction,
-    /// Time step Δt [s] (for the velocity-scaled coefficient).
+    /// Time step Δt \[s\] (for the velocity-scaled coefficient).
     pub dt: Real,
 }
 

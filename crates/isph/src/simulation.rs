@@ -77,9 +77,9 @@ pub struct Params<const D: usize> {
     pub viscosity: Real,
     /// Gravity `g` [m s⁻²].
     pub gravity: Vector<D>,
-    /// Particle spacing `Δx` [m].
+    /// Particle spacing `Δx` \[m\].
     pub spacing: Real,
-    /// Smoothing length `h` [m].
+    /// Smoothing length `h` \[m\].
     pub smoothing_length: Real,
     /// Method choices.
     pub method: Method,
@@ -91,10 +91,10 @@ pub struct Params<const D: usize> {
     pub time_step: TimeStepParams,
     /// Re-order fluid particles by cell every this many steps (0: never).
     pub reorder_interval: usize,
-    /// A fluid particle outside this box stops the run [m], unless it left above
+    /// A fluid particle outside this box stops the run \[m\], unless it left above
     /// `spill_height`.
     pub domain: Aabb<D>,
-    /// Top of the tank walls [m]: a fluid particle that leaves `domain` above this height has
+    /// Top of the tank walls \[m\]: a fluid particle that leaves `domain` above this height has
     /// spilled over a wall and is removed from the simulation (counted in
     /// [`StepReport::n_removed`]); DualSPHysics likewise excludes particles that leave its domain.
     pub spill_height: Real,
@@ -105,7 +105,7 @@ pub struct Params<const D: usize> {
 /// What one step did (stage S11 diagnostics).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepReport {
-    /// Time step taken [s].
+    /// Time step taken \[s\].
     pub dt: Real,
     /// The limit that selected it.
     pub dt_limit: TimeStepLimit,
@@ -121,7 +121,7 @@ pub struct StepReport {
     pub n_gradient_fallbacks: usize,
     /// Fluid particles separated by the collision model (eq. 5.5).
     pub n_collisions: usize,
-    /// Largest particle shift of the step [m].
+    /// Largest particle shift of the step \[m\].
     pub max_shift: Real,
     /// Fluid particles moved back from a wall by the kinematic wall condition (eq. 5.4).
     pub n_wall_corrections: usize,
@@ -143,7 +143,7 @@ pub enum StepError {
     /// The PPE solve failed and the policy is [`FailurePolicy::Stop`] (or it broke down).
     #[error("at t = {time:.6} s: {source}")]
     PressureNotConverged {
-        /// Time at the start of the failed step [s].
+        /// Time at the start of the failed step \[s\].
         time: Real,
         /// The solver's report.
         source: SolveError,
@@ -151,21 +151,21 @@ pub enum StepError {
     /// A fluid particle left the domain box or got a non-finite position.
     #[error("at t = {time:.6} s: fluid particle {id} left the domain at {position:?} (domain {min:?} to {max:?}); the flow has blown up or leaked through a wall")]
     ParticleLeftDomain {
-        /// Time at the end of the failed step [s].
+        /// Time at the end of the failed step \[s\].
         time: Real,
         /// Stable particle id.
         id: u64,
-        /// Its position [m].
+        /// Its position \[m\].
         position: Vec<Real>,
-        /// Lower corner of the domain [m].
+        /// Lower corner of the domain \[m\].
         min: Vec<Real>,
-        /// Upper corner of the domain [m].
+        /// Upper corner of the domain \[m\].
         max: Vec<Real>,
     },
     /// A particle became faster than [`BLOW_UP_SPEED_RATIO`] times the velocity scale.
     #[error("at t = {time:.6} s: a particle moves at {speed:.3e} m/s, above the blow-up limit of {limit:.3} m/s (50 u_ref); the flow has blown up")]
     BlowUp {
-        /// Time at the start of the failed step [s].
+        /// Time at the start of the failed step \[s\].
         time: Real,
         /// Fastest particle speed [m/s].
         speed: Real,
@@ -222,7 +222,7 @@ pub struct Simulation<const D: usize> {
     pub neighbors: NeighborList<D>,
     /// Rigid bodies (tank, paddles, structures, floating bodies) and their motion.
     pub bodies: Bodies<D>,
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub time: Real,
     /// Steps taken.
     pub steps: usize,

@@ -18,21 +18,21 @@ use std::collections::HashMap;
 
 use crate::math::{Real, Vector};
 
-/// A solid shape in the x–z plane [m].
+/// A solid shape in the x–z plane \[m\].
 #[derive(Clone, Debug, PartialEq)]
 pub enum Shape {
-    /// An axis-aligned rectangle `[min, max]` [m]. Its edges, in counter-clockwise order, are the
+    /// An axis-aligned rectangle `[min, max]` \[m\]. Its edges, in counter-clockwise order, are the
     /// bottom `(min.x, min.z) → (max.x, min.z)`, the right side, the top and the left side.
     Rectangle {
-        /// Lower-left corner [m].
+        /// Lower-left corner \[m\].
         min: Vector<2>,
-        /// Upper-right corner [m].
+        /// Upper-right corner \[m\].
         max: Vector<2>,
     },
-    /// A simple polygon [m]; vertices in either orientation, the closing edge from the last
+    /// A simple polygon \[m\]; vertices in either orientation, the closing edge from the last
     /// vertex back to the first is implied (do not repeat the first vertex).
     Polygon {
-        /// Vertices in order around the polygon [m].
+        /// Vertices in order around the polygon \[m\].
         vertices: Vec<Vector<2>>,
     },
 }
@@ -154,7 +154,7 @@ impl Shape {
         (lo, hi)
     }
 
-    /// Whether `p` [m] lies inside the shape or on its boundary (a point within `10⁻¹²` times the
+    /// Whether `p` \[m\] lies inside the shape or on its boundary (a point within `10⁻¹²` times the
     /// bounding-box diagonal of a polygon edge counts as on the boundary).
     pub fn contains(&self, p: &Vector<2>) -> bool {
         match self {
@@ -187,12 +187,12 @@ impl Shape {
         }
     }
 
-    /// Area [m²].
+    /// Area \[m²\].
     pub fn area(&self) -> Real {
         self.signed_area().abs()
     }
 
-    /// Centroid (centre of area) [m]; for a shape that passes [`Shape::validate`] (an empty
+    /// Centroid (centre of area) \[m\]; for a shape that passes [`Shape::validate`] (an empty
     /// polygon panics, a degenerate one gives non-finite values).
     pub fn centroid(&self) -> Vector<2> {
         match self {
@@ -212,7 +212,7 @@ impl Shape {
         }
     }
 
-    /// Polar second moment of area about `c` [m]: `∫ |r − c|² dA` [m⁴]. The moment of inertia of
+    /// Polar second moment of area about `c` \[m\]: `∫ |r − c|² dA` \[m⁴\]. The moment of inertia of
     /// a uniform body of density `ρ_body` [kg m⁻³] (per unit width) about `c` is `ρ_body` times
     /// this.
     pub fn second_moment_about(&self, c: &Vector<2>) -> Real {
@@ -297,7 +297,7 @@ impl Shape {
     }
 }
 
-/// Unsigned distance from `p` [m] to the nearest edge of `shape` (all edges, exposed or not) [m].
+/// Unsigned distance from `p` \[m\] to the nearest edge of `shape` (all edges, exposed or not) \[m\].
 pub fn distance_to_boundary(shape: &Shape, p: &Vector<2>) -> Real {
     shape
         .edges()
@@ -309,9 +309,9 @@ pub fn distance_to_boundary(shape: &Shape, p: &Vector<2>) -> Real {
 /// The particle lattice: cell `k` has its centre at `origin + (k + ½) spacing`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Lattice {
-    /// Lattice origin (the tank's inner lower corner, `tank.min`) [m].
+    /// Lattice origin (the tank's inner lower corner, `tank.min`) \[m\].
     pub origin: Vector<2>,
-    /// Particle spacing `Δx` [m].
+    /// Particle spacing `Δx` \[m\].
     pub spacing: Real,
     /// Lowest cell index that may hold a particle, per axis (inclusive).
     pub lo: [i64; 2],
@@ -320,7 +320,7 @@ pub struct Lattice {
 }
 
 impl Lattice {
-    /// Centre of cell `cell` [m].
+    /// Centre of cell `cell` \[m\].
     pub fn centre(&self, cell: [i64; 2]) -> Vector<2> {
         Vector::<2>::new(
             self.origin.x + (cell[0] as Real + 0.5) * self.spacing,
@@ -334,11 +334,11 @@ impl Lattice {
 pub struct WallSite {
     /// Lattice cell index.
     pub cell: [i64; 2],
-    /// Position (the cell centre) [m].
+    /// Position (the cell centre) \[m\].
     pub position: Vector<2>,
     /// Unit normal pointing out of the solid into the fluid [-].
     pub normal: Vector<2>,
-    /// Surface element per unit width [m], `area · normal ≈ Δx Σ n_e` over the edges that set the
+    /// Surface element per unit width \[m\], `area · normal ≈ Δx Σ n_e` over the edges that set the
     /// normal (`Δx` on a lattice-aligned face, `√2 Δx` at its convex corners; see
     /// [`solid_particles`] for the exact length weighting).
     pub area: Real,
@@ -349,7 +349,7 @@ pub struct WallSite {
 pub struct DummySite {
     /// Lattice cell index.
     pub cell: [i64; 2],
-    /// Position (the cell centre) [m].
+    /// Position (the cell centre) \[m\].
     pub position: Vector<2>,
     /// Index into [`SolidParticles::walls`] of the nearest wall particle (Euclidean; lowest index
     /// on ties).
@@ -368,17 +368,17 @@ pub struct SolidParticles {
 /// Generates the wall and dummy particles of `shape` on `lattice`, with `dummy_layers` layers of
 /// dummies behind the wall layer.
 ///
-/// Candidate cells are those in `[lo, hi)` whose centre [`Shape::contains`]. With `d` [m] the
+/// Candidate cells are those in `[lo, hi)` whose centre [`Shape::contains`]. With `d` \[m\] the
 /// distance from a candidate's centre to the nearest exposed edge, it becomes a wall particle if
 /// `d < Δx`, a dummy if `Δx ≤ d < (dummy_layers + 1) Δx`, and nothing otherwise.
 ///
-/// `exposed(a, b)` tells whether the edge `a → b` [m] faces the fluid; an edge lying on a tank
+/// `exposed(a, b)` tells whether the edge `a → b` \[m\] faces the fluid; an edge lying on a tank
 /// wall (a beach's bottom on the floor) should return `false` and gets no wall particles. Edges
 /// are passed in vertex order ([`Shape::Rectangle`] documents a rectangle's order).
 ///
 /// Each wall particle *counts* the exposed edges within `d_min + Δx/4` of it. An edge `e` of
 /// length `L_e` counted by `N_e` wall particles gives each of them the surface element
-/// `w_e = L_e / N_e` [m] (`= Δx` on a lattice-aligned face), and a wall particle has
+/// `w_e = L_e / N_e` \[m\] (`= Δx` on a lattice-aligned face), and a wall particle has
 /// `area · normal = Σ_e w_e n_e` over the edges it counts (`n_e` the outward unit normal): a face
 /// particle gets `n_e` and `Δx`, a lattice-aligned convex corner the diagonal and `√2 Δx`. Hence
 /// `Σ area · normal = Σ_e L_e n_e` exactly, which vanishes for a closed body, and `Σ area` is the

@@ -12,7 +12,7 @@ pub struct TimeStepParams {
     pub viscous: Real,
     /// Body-force coefficient `C_f` [-] (0.25).
     pub force: Real,
-    /// Upper bound `Δt_max` [s].
+    /// Upper bound `Δt_max` \[s\].
     pub dt_max: Real,
     /// Velocity scale `u_ref` [m s⁻¹] of the case, `2 √(g H_ref)` (the CLI default) for a case
     /// with depth scale `H_ref`: it sets the velocity floor below and the blow-up guard
@@ -30,7 +30,7 @@ pub struct TimeStepParams {
 /// The limits that bound one step, and the one that binds.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TimeStep {
-    /// Selected `Δt` [s].
+    /// Selected `Δt` \[s\].
     pub dt: Real,
     /// Which limit bound it.
     pub limit: TimeStepLimit,
@@ -68,7 +68,7 @@ impl TimeStepParams {
     }
 
     /// `Δt = min(C_CFL h / max(u_max, φ u_ref), C_ν h²/ν, C_f √(h/|f|_max), C_s √(h/|g|), Δt_max)`
-    /// (eq. 8.1), with smoothing length `h` [m], fastest particle `u_max` [m s⁻¹], viscosity `ν`
+    /// (eq. 8.1), with smoothing length `h` \[m\], fastest particle `u_max` [m s⁻¹], viscosity `ν`
     /// [m² s⁻¹], largest non-pressure acceleration `f_max` [m s⁻²] and gravity `|g|` [m s⁻²].
     pub fn select(&self, h: Real, u_max: Real, nu: Real, f_max: Real, g: Real) -> TimeStep {
         let candidates = [

@@ -78,12 +78,12 @@ pub struct StageTimes {
 }
 
 impl StageTimes {
-    /// Seconds spent in `stage` [s].
+    /// Seconds spent in `stage` \[s\].
     pub fn get(&self, stage: Stage) -> f64 {
         self.seconds[stage as usize]
     }
 
-    /// Seconds spent in all stages [s].
+    /// Seconds spent in all stages \[s\].
     pub fn total(&self) -> f64 {
         self.seconds.iter().sum()
     }
@@ -93,7 +93,7 @@ impl StageTimes {
         self.seconds = [0.0; Stage::ALL.len()];
     }
 
-    /// Adds `seconds` [s] to `stage`.
+    /// Adds `seconds` \[s\] to `stage`.
     pub fn add(&mut self, stage: Stage, seconds: f64) {
         self.seconds[stage as usize] += seconds;
     }

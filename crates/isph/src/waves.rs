@@ -2,9 +2,9 @@
 //! wave-gauge records (docs/theory.md §11). Pure math: nothing here touches particles; the
 //! functions serve case set-up (paddle motions) and the checks of simulated wave flumes.
 //!
-//! Notation (SI units): still-water depth `h` [m], wave height `H` [m] (crest to trough),
+//! Notation (SI units): still-water depth `h` \[m\], wave height `H` \[m\] (crest to trough),
 //! angular frequency `ω = 2π/T` [rad s⁻¹], wavenumber `k = 2π/L` [rad m⁻¹], gravity `g` [m s⁻²],
-//! paddle stroke `S` [m] (peak to peak, at the still-water level).
+//! paddle stroke `S` \[m\] (peak to peak, at the still-water level).
 //!
 //! References: Biesel & Suquet (1951) *La Houille Blanche* (2):147–165; Dean & Dalrymple (1991)
 //! *Water Wave Mechanics for Engineers and Scientists*, World Scientific (ch. 3, 4 and 6);
@@ -24,7 +24,7 @@ fn fenton_mckee(omega: Real, depth: Real, g: Real) -> Real {
 }
 
 /// Wavenumber `k` [rad m⁻¹] of a linear wave of angular frequency `omega` [rad s⁻¹] on depth
-/// `depth` [m] under gravity `g` [m s⁻²]: the root of the linear dispersion relation
+/// `depth` \[m\] under gravity `g` [m s⁻²]: the root of the linear dispersion relation
 /// `ω² = g k tanh(k h)` (Dean & Dalrymple 1991, ch. 3; docs/theory.md eq. 11.1).
 ///
 /// Newton iteration on `x tanh x = ω²h/g` (`x = kh`), started from the explicit approximation of
@@ -58,8 +58,8 @@ pub fn wavenumber(omega: Real, depth: Real, g: Real) -> Real {
     x / depth
 }
 
-/// Wave period `T = 2π/ω` [s] of a linear wave of length `wavelength` `L` [m] on depth
-/// `depth` `h` [m], from `ω² = g k tanh(kh)` with `k = 2π/L` (eq. 11.1; Dean & Dalrymple 1991,
+/// Wave period `T = 2π/ω` \[s\] of a linear wave of length `wavelength` `L` \[m\] on depth
+/// `depth` `h` \[m\], from `ω² = g k tanh(kh)` with `k = 2π/L` (eq. 11.1; Dean & Dalrymple 1991,
 /// ch. 3).
 pub fn period_from_wavelength(wavelength: Real, depth: Real, g: Real) -> Real {
     let k = 2.0 * PI / wavelength;
@@ -68,7 +68,7 @@ pub fn period_from_wavelength(wavelength: Real, depth: Real, g: Real) -> Real {
 }
 
 /// Group velocity `c_g = (c/2)(1 + 2kh / sinh 2kh)` [m s⁻¹], `c = ω/k = sqrt(g tanh(kh)/k)`, of a
-/// linear wave of wavenumber `k` [rad m⁻¹] on depth `depth` [m] (eq. 11.2; Dean & Dalrymple 1991,
+/// linear wave of wavenumber `k` [rad m⁻¹] on depth `depth` \[m\] (eq. 11.2; Dean & Dalrymple 1991,
 /// ch. 4): the speed at which wave energy, and the front of a wave train, travel, e.g. to
 /// estimate when reflections return to a gauge. `k = 0` gives the shallow-water `sqrt(g h)`.
 pub fn group_velocity(k: Real, depth: Real, g: Real) -> Real {
@@ -93,10 +93,10 @@ pub fn piston_height_to_stroke(kh: Real) -> Real {
     2.0 * kh.tanh() / (1.0 + 2.0 * kh / (2.0 * kh).sinh())
 }
 
-/// Biesel transfer function of a flap wavemaker hinged at height `hinge_height` `l` [m] above
+/// Biesel transfer function of a flap wavemaker hinged at height `hinge_height` `l` \[m\] above
 /// the bed (`0 ≤ l < h`), wave height over stroke at the still-water level (eq. 11.4):
 /// `H/S = [4 sinh kh / (sinh 2kh + 2kh)] · [sinh kh − (cosh kh − cosh kl) / (k (h − l))]` [–],
-/// with `k` [rad m⁻¹] and `depth` `h` [m] (Biesel & Suquet 1951; the general Biesel integral
+/// with `k` [rad m⁻¹] and `depth` `h` \[m\] (Biesel & Suquet 1951; the general Biesel integral
 /// `H/S = [4 sinh kh/(sinh 2kh + 2kh)] ∫_{−h}^0 f(z) k cosh(k(h+z)) dz` with the paddle shape
 /// `f(z) = max(0, (h + z − l)/(h − l))`).
 ///
@@ -154,7 +154,7 @@ pub enum PaddleKind {
     Piston,
     /// Flap rotating about a horizontal hinge (eq. 11.4).
     Flap {
-        /// Height of the hinge above the bed, `0 ≤ l < h` [m].
+        /// Height of the hinge above the bed, `0 ≤ l < h` \[m\].
         hinge_height: Real,
     },
 }
@@ -166,12 +166,12 @@ pub enum PaddleKind {
 /// The ramp over the first 2–3 periods is a project choice (shared/validation/README.md §6.3).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RegularPaddle {
-    /// Half the stroke, `S/2` [m]: the horizontal displacement amplitude at the still-water level
+    /// Half the stroke, `S/2` \[m\]: the horizontal displacement amplitude at the still-water level
     /// (for a flap, the rotation angle is `(S/2)/(h − l)`).
     pub amplitude: Real,
     /// Angular frequency `ω` [rad s⁻¹].
     pub omega: Real,
-    /// Duration of the start-up ramp `T_r` [s]; `0` for none.
+    /// Duration of the start-up ramp `T_r` \[s\]; `0` for none.
     pub ramp_time: Real,
 }
 
@@ -187,14 +187,14 @@ impl RegularPaddle {
         }
     }
 
-    /// Horizontal paddle displacement at the still-water level from its rest position [m],
-    /// `X(t) = r(t/T_r) (S/2) sin ωt` (eq. 11.5) at time `t` [s].
+    /// Horizontal paddle displacement at the still-water level from its rest position \[m\],
+    /// `X(t) = r(t/T_r) (S/2) sin ωt` (eq. 11.5) at time `t` \[s\].
     pub fn displacement(&self, t: Real) -> Real {
         self.ramp(t) * self.amplitude * (self.omega * t).sin()
     }
 
     /// Paddle velocity at the still-water level [m s⁻¹], the time derivative of eq. 11.5:
-    /// `dX/dt = (S/2) [r'(t/T_r)/T_r · sin ωt + r(t/T_r) ω cos ωt]` at time `t` [s].
+    /// `dX/dt = (S/2) [r'(t/T_r)/T_r · sin ωt + r(t/T_r) ω cos ωt]` at time `t` \[s\].
     pub fn velocity(&self, t: Real) -> Real {
         if t < 0.0 {
             return 0.0;
@@ -208,8 +208,8 @@ impl RegularPaddle {
         self.amplitude * (slope * wt.sin() + self.ramp(t) * self.omega * wt.cos())
     }
 
-    /// The paddle that makes linear waves of height `height` `H` [m] and period `period` `T` [s]
-    /// on depth `depth` `h` [m]: `ω = 2π/T`, `k` from eq. 11.1, stroke `S = H / (H/S)` with the
+    /// The paddle that makes linear waves of height `height` `H` \[m\] and period `period` `T` \[s\]
+    /// on depth `depth` `h` \[m\]: `ω = 2π/T`, `k` from eq. 11.1, stroke `S = H / (H/S)` with the
     /// Biesel transfer function of `kind` (eq. 11.3 or 11.4), `amplitude = S/2`, and a ramp of
     /// `ramp_periods` periods (`T_r = ramp_periods · T`).
     pub fn for_target(
@@ -238,9 +238,9 @@ impl RegularPaddle {
 /// motion that generates it (Goring 1978), eqs. 11.7–11.10.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Solitary {
-    /// Wave height `H` above the still-water level [m].
+    /// Wave height `H` above the still-water level \[m\].
     pub height: Real,
-    /// Still-water depth `h` [m].
+    /// Still-water depth `h` \[m\].
     pub depth: Real,
     /// Gravity `g` [m s⁻²].
     pub g: Real,
@@ -257,19 +257,19 @@ impl Solitary {
         (self.g * (self.depth + self.height)).sqrt()
     }
 
-    /// Piston stroke `S = 2H/(κh) = sqrt(16 H h / 3)` [m] (eq. 11.9; Goring 1978).
+    /// Piston stroke `S = 2H/(κh) = sqrt(16 H h / 3)` \[m\] (eq. 11.9; Goring 1978).
     pub fn stroke(&self) -> Real {
         (16.0 * self.height * self.depth / 3.0).sqrt()
     }
 
-    /// Phase offset `λ = 3.8/κ` [m] of Goring's paddle motion (eq. 11.9): at `t = 0` the crest is
+    /// Phase offset `λ = 3.8/κ` \[m\] of Goring's paddle motion (eq. 11.9): at `t = 0` the crest is
     /// a distance `λ` behind the paddle, which then starts at `X ≈ −S/2`, essentially at rest.
     pub fn offset(&self) -> Real {
         3.8 / self.kappa()
     }
 
-    /// Free-surface elevation [m], `η = H sech²(κ (x − x0 − c t))` (eq. 11.8), of the wave whose
-    /// crest is at `x0` [m] at `t = 0` [s], at position `x` [m] and time `t`.
+    /// Free-surface elevation \[m\], `η = H sech²(κ (x − x0 − c t))` (eq. 11.8), of the wave whose
+    /// crest is at `x0` \[m\] at `t = 0` \[s\], at position `x` \[m\] and time `t`.
     pub fn elevation(&self, x: Real, t: Real, x0: Real) -> Real {
         let sech = 1.0 / (self.kappa() * (x - x0 - self.celerity() * t)).cosh();
         self.height * sech * sech
@@ -296,7 +296,7 @@ impl Solitary {
         x
     }
 
-    /// Piston displacement from its rest position [m] at time `t` [s]: `X(t) + S/2` with `X` the
+    /// Piston displacement from its rest position \[m\] at time `t` \[s\]: `X(t) + S/2` with `X` the
     /// root of `X = (S/2) tanh(κ (c t − X − λ))`, `λ = 3.8/κ` (eq. 11.9; Goring 1978). It rises
     /// monotonically from `≈ 0` (`(S/2)(1 + tanh(H/h − 3.8))` at `t = 0`) to `≈ S` after
     /// [`Solitary::generation_time`], and satisfies `dX/dt = c η/(h + η)` exactly (eq. 11.10).
@@ -304,7 +304,7 @@ impl Solitary {
         self.paddle_position(t) + 0.5 * self.stroke()
     }
 
-    /// Piston velocity [m s⁻¹] at time `t` [s]: the depth-averaged fluid velocity of the wave at
+    /// Piston velocity [m s⁻¹] at time `t` \[s\]: the depth-averaged fluid velocity of the wave at
     /// the paddle, `dX/dt = c η(X,t) / (h + η(X,t))`, `η(X,t) = H sech²(κ (c t − X − λ))`
     /// (eq. 11.10; Goring 1978).
     pub fn paddle_velocity(&self, t: Real) -> Real {
@@ -313,7 +313,7 @@ impl Solitary {
         self.celerity() * eta / (self.depth + eta)
     }
 
-    /// Duration of the paddle motion `T_gen ≈ 2 (3.8 + H/h) / (κ c)` [s] (eq. 11.9; Goring 1978).
+    /// Duration of the paddle motion `T_gen ≈ 2 (3.8 + H/h) / (κ c)` \[s\] (eq. 11.9; Goring 1978).
     pub fn generation_time(&self) -> Real {
         2.0 * (3.8 + self.height / self.depth) / (self.kappa() * self.celerity())
     }
@@ -322,11 +322,11 @@ impl Solitary {
 /// One wave of a record by the zero up-crossing method (eq. 11.11).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ZeroCrossingWave {
-    /// Time of the up-crossing that starts the wave [s].
+    /// Time of the up-crossing that starts the wave \[s\].
     pub start: Real,
-    /// Zero up-crossing period: time to the next up-crossing [s].
+    /// Zero up-crossing period: time to the next up-crossing \[s\].
     pub period: Real,
-    /// Wave height: crest minus trough between the two up-crossings [m].
+    /// Wave height: crest minus trough between the two up-crossings \[m\].
     pub height: Real,
 }
 
@@ -355,7 +355,7 @@ fn refined_extreme(t: &[Real], eta: &[Real], i: usize) -> Real {
     y0 - b * b / (4.0 * a)
 }
 
-/// Waves of the record `eta(t)` [m] (times `t` [s], increasing) by the zero up-crossing method
+/// Waves of the record `eta(t)` \[m\] (times `t` \[s\], increasing) by the zero up-crossing method
 /// about the record's mean over the window (eq. 11.11; the zero up-crossing definition of, e.g.,
 /// Goda 2000, *Random Seas and Design of Maritime Structures*, World Scientific): an up-crossing lies between samples `i`, `i + 1` with
 /// `η_i − η̄ < 0 ≤ η_{i+1} − η̄`, its time interpolated linearly; each wave runs from one
@@ -405,7 +405,7 @@ pub fn zero_crossing_waves(t: &[Real], eta: &[Real]) -> Vec<ZeroCrossingWave> {
         .collect()
 }
 
-/// Wave heights [m] of the record `eta(t)` by the zero up-crossing method (eq. 11.11), in time
+/// Wave heights \[m\] of the record `eta(t)` by the zero up-crossing method (eq. 11.11), in time
 /// order; see [`zero_crossing_waves`].
 pub fn zero_crossing_heights(t: &[Real], eta: &[Real]) -> Vec<Real> {
     zero_crossing_waves(t, eta)
@@ -414,7 +414,7 @@ pub fn zero_crossing_heights(t: &[Real], eta: &[Real]) -> Vec<Real> {
         .collect()
 }
 
-/// Mean zero up-crossing wave height `H̄ = (1/N) Σ H_n` [m] of the record (eq. 11.11); `NaN` when
+/// Mean zero up-crossing wave height `H̄ = (1/N) Σ H_n` \[m\] of the record (eq. 11.11); `NaN` when
 /// the record holds no complete wave.
 pub fn mean_height(t: &[Real], eta: &[Real]) -> Real {
     let h = zero_crossing_heights(t, eta);
@@ -456,8 +456,8 @@ fn harmonic_fit(t: &[Real], eta: &[Real], omega: Real) -> Option<[Real; 3]> {
     x.iter().all(|v| v.is_finite()).then(|| [x[0], x[1], x[2]])
 }
 
-/// Amplitude [m] and phase [rad] of the component of frequency `omega` [rad s⁻¹] in the record
-/// `eta(t)` [m]: the least-squares fit `η ≈ a + b cos ωt + c sin ωt = a + A cos(ωt − φ)` over the
+/// Amplitude \[m\] and phase \[rad\] of the component of frequency `omega` [rad s⁻¹] in the record
+/// `eta(t)` \[m\]: the least-squares fit `η ≈ a + b cos ωt + c sin ωt = a + A cos(ωt − φ)` over the
 /// whole window, returning `(A, φ) = (sqrt(b² + c²), atan2(c, b))` (eq. 11.12). The window need
 /// not hold a whole number of periods, and the mean `a` is fitted with it, so an offset gauge
 /// (still-water level not at 0) is fine; zero-mean noise averages out as `1/sqrt(N)`.
@@ -476,9 +476,9 @@ pub fn harmonic_amplitude(t: &[Real], eta: &[Real], omega: Real) -> (Real, Real)
 /// Incident and reflected wave amplitudes of a reflection analysis (eqs. 11.13–11.14).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Reflection {
-    /// Incident amplitude `a_I` [m] (the wave travelling towards +x).
+    /// Incident amplitude `a_I` \[m\] (the wave travelling towards +x).
     pub incident: Real,
-    /// Reflected amplitude `a_R` [m] (the wave travelling towards −x).
+    /// Reflected amplitude `a_R` \[m\] (the wave travelling towards −x).
     pub reflected: Real,
     /// Reflection coefficient `K_r = a_R / a_I` [–].
     pub coefficient: Real,
@@ -508,7 +508,7 @@ fn complex_amplitude(t: &[Real], eta: &[Real], omega: Real) -> Option<Complex<Re
 /// Incident and reflected amplitudes from two wave gauges by Goda & Suzuki (1976), in the
 /// single-frequency least-squares form (eq. 11.13).
 ///
-/// The records `eta1`, `eta2` [m] (common times `t` [s]) at gauges `x1`, `x2` [m] are modelled as
+/// The records `eta1`, `eta2` \[m\] (common times `t` \[s\]) at gauges `x1`, `x2` \[m\] are modelled as
 /// `η_j(t) = a_I cos(k x_j − ωt + φ_I) + a_R cos(k x_j + ωt + φ_R)` with the wave's `omega`
 /// [rad s⁻¹] and `k` [rad m⁻¹] (from eq. 11.1). The harmonic fit (eq. 11.12) gives each gauge's
 /// complex amplitude `Z_j = b_j + i c_j = A_I e^{ikx_j} + A_R e^{−ikx_j}`, `A_I = a_I e^{iφ_I}`,
@@ -549,7 +549,7 @@ pub fn reflection_two_gauges(
 /// Mansard & Funke (1980), single frequency (eq. 11.14).
 ///
 /// With the model and complex amplitudes `Z_j` of [`reflection_two_gauges`] at the three gauges
-/// `xs` [m] (records `etas` [m] at common times `t` [s]), `A_I`, `A_R` minimise
+/// `xs` \[m\] (records `etas` \[m\] at common times `t` \[s\]), `A_I`, `A_R` minimise
 /// `Σ_j |Z_j − A_I u_j − A_R ū_j|²`, `u_j = e^{ikx_j}`; the normal equations
 /// `[N, Σū_j²; Σu_j², N] [A_I; A_R] = [Σ ū_j Z_j; Σ u_j Z_j]` (`N = 3`) are solved by Cramer's
 /// rule. Their determinant, normalised, is `D = 1 − |Σ u_j²|² / N²`, which for two gauges is

@@ -460,8 +460,8 @@ fn equal_aspect(x: Range<f64>, y: Range<f64>, width: f64, height: f64) -> (Range
     }
 }
 
-/// Writes a particle snapshot (1000×700 px): one disc per particle at `positions` [m], of
-/// diameter `spacing` [m] on the chart's scale (at least 2 px), coloured by `values` on a scale
+/// Writes a particle snapshot (1000×700 px): one disc per particle at `positions` \[m\], of
+/// diameter `spacing` \[m\] on the chart's scale (at least 2 px), coloured by `values` on a scale
 /// from their minimum to their maximum, with equal axis scales and a labelled colour bar titled
 /// `value_label`. Particles with a non-finite position or value are skipped.
 ///

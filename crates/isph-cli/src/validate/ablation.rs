@@ -114,9 +114,9 @@ pub fn alpha_sweep() -> Vec<Config> {
 /// Resolution of the ablation runs.
 #[derive(Clone, Copy, Debug)]
 pub struct Settings {
-    /// Hydrostatic tank spacing [m] and end time [s].
+    /// Hydrostatic tank spacing \[m\] and end time \[s\].
     pub hydrostatic: (Real, Real),
-    /// Buchner spacing [m] and end t* [-].
+    /// Buchner spacing \[m\] and end t* [-].
     pub buchner: (Real, Real),
 }
 

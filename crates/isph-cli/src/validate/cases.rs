@@ -115,7 +115,7 @@ pub fn revalidate(loaded: &LoadedCase, case: Case, label: &str) -> Result<Loaded
     Ok(case::parse(&text, &file, &loaded.name)?)
 }
 
-/// The case at particle spacing `spacing` [m]. Each tank extent is rounded to the nearest whole
+/// The case at particle spacing `spacing` \[m\]. Each tank extent is rounded to the nearest whole
 /// number of spacings (the loader requires it) by moving the tank's upper face; wall probes on a
 /// moved face move with it. Fluid regions are unchanged.
 pub fn with_spacing(loaded: &LoadedCase, spacing: Real) -> Result<LoadedCase> {
@@ -145,24 +145,24 @@ pub struct RunRecord {
     pub probes: Table,
     /// `diagnostics.csv` (empty if the run failed before writing it).
     pub diagnostics: Table,
-    /// Wall-clock time of the run, set-up included [s].
+    /// Wall-clock time of the run, set-up included \[s\].
     pub wall_seconds: Real,
     /// The error if the run stopped early (blew up), as one line.
     pub failure: Option<String>,
 }
 
 impl RunRecord {
-    /// The time series of probe `name` (time [s], value); empty if there is no such column.
+    /// The time series of probe `name` (time \[s\], value); empty if there is no such column.
     pub fn probe(&self, name: &str) -> Vec<(Real, Real)> {
         self.probes.series("time", name).unwrap_or_default()
     }
 
-    /// The per-step series of a `diagnostics.csv` column (time [s], value).
+    /// The per-step series of a `diagnostics.csv` column (time \[s\], value).
     pub fn diagnostic(&self, name: &str) -> Vec<(Real, Real)> {
         self.diagnostics.series("time", name).unwrap_or_default()
     }
 
-    /// Last simulated time in `diagnostics.csv` [s] (0 if no step was written).
+    /// Last simulated time in `diagnostics.csv` \[s\] (0 if no step was written).
     pub fn last_time(&self) -> Real {
         self.diagnostics
             .rows
@@ -219,7 +219,7 @@ pub struct Scales {
     pub density: Real,
     /// |g| [m s⁻²].
     pub gravity: Real,
-    /// Initial column height H [m].
+    /// Initial column height H \[m\].
     pub depth: Real,
 }
 
@@ -244,7 +244,7 @@ impl Scales {
         (self.gravity / self.depth).sqrt()
     }
 
-    /// `ρ0 g H` [Pa].
+    /// `ρ0 g H` \[Pa\].
     pub fn pressure(&self) -> Real {
         self.density * self.gravity * self.depth
     }

@@ -22,7 +22,7 @@ pub const BODY: &str = "box";
 /// Tolerance on the mean heave position, in particle spacings (the free-surface condition sits
 /// Δx/2 below the surface, docs/theory.md §12.2).
 pub const EQUILIBRIUM_TOL_DX: Real = 0.75;
-/// Length of the averaging window at the end of the run [s].
+/// Length of the averaging window at the end of the run \[s\].
 pub const MEAN_WINDOW: Real = 1.0;
 /// Half-cycles whose extreme is below this fraction of the release offset are noise: the
 /// oscillation is taken to have ended there.
@@ -33,14 +33,14 @@ pub const NOISE_FRACTION: Real = 0.05;
 pub struct Equilibrium {
     /// Body mass per metre of width m = ρ_b B H_b [kg m⁻¹].
     pub mass: Real,
-    /// Beam B [m].
+    /// Beam B \[m\].
     pub beam: Real,
-    /// Equilibrium draft d = (ρ_b/ρ) H_b [m].
+    /// Equilibrium draft d = (ρ_b/ρ) H_b \[m\].
     pub draft: Real,
-    /// Water level after release h_eq = (L h0 − B d0 + B d)/L [m] (the tank's water area is
+    /// Water level after release h_eq = (L h0 − B d0 + B d)/L \[m\] (the tank's water area is
     /// conserved; d0 is the draft at release).
     pub level: Real,
-    /// Box centre at equilibrium z_eq = h_eq − d + H_b/2 [m].
+    /// Box centre at equilibrium z_eq = h_eq − d + H_b/2 \[m\].
     pub centre: Real,
 }
 
@@ -187,9 +187,9 @@ pub fn coupling_stats(text: &str) -> Option<Coupling> {
 pub struct FloatingMetrics {
     /// Archimedes' equilibrium (the reference).
     pub equilibrium: Option<Equilibrium>,
-    /// Time mean of `box_z` over the last second [m].
+    /// Time mean of `box_z` over the last second \[m\].
     pub mean: Option<Real>,
-    /// Natural period from the crossings of `box_z` − mean [s].
+    /// Natural period from the crossings of `box_z` − mean \[s\].
     pub period: Option<Real>,
     /// Added mass implied by the period [kg m⁻¹].
     pub added_mass: Option<Real>,

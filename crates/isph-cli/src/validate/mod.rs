@@ -215,7 +215,7 @@ pub struct CaseReport {
     pub rows: Vec<Row>,
     /// Extra markdown (e.g. a convergence table), may be empty.
     pub notes: String,
-    /// Wall-clock time of the case's runs [s].
+    /// Wall-clock time of the case's runs \[s\].
     pub wall_seconds: Real,
 }
 

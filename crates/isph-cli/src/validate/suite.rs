@@ -16,7 +16,7 @@ use anyhow::Result;
 use isph::math::Real;
 use std::path::Path;
 
-/// The case `id` at spacing `spacing` [m] and, if given, end time `end_time` [s].
+/// The case `id` at spacing `spacing` \[m\] and, if given, end time `end_time` \[s\].
 pub fn prepare(id: CaseId, spacing: Real, end_time: Option<Real>) -> Result<LoadedCase> {
     let mut loaded = with_spacing(&id.load()?, spacing)?;
     if let Some(t) = end_time {
@@ -50,15 +50,15 @@ fn setup_text(loaded: &LoadedCase) -> String {
 // ---------------------------------------------------------------------------------------------
 // Hydrostatic tank
 
-/// Window of the centred moving average of the hydrostatic pressure-noise measure [s].
+/// Window of the centred moving average of the hydrostatic pressure-noise measure \[s\].
 pub const HYDROSTATIC_NOISE_WINDOW: Real = 0.1;
 
 /// What the still-water run measured.
 #[derive(Clone, Debug)]
 pub struct HydrostaticMetrics {
-    /// ρ0 g H [Pa].
+    /// ρ0 g H \[Pa\].
     pub hydrostatic: Real,
-    /// Time-mean bed pressure over the last half of the run [Pa].
+    /// Time-mean bed pressure over the last half of the run \[Pa\].
     pub bed_mean: Option<Real>,
     /// RMS of the bed pressure minus its centred 0.1 s moving average over the last half,
     /// divided by ρ0 g H [-].
@@ -67,8 +67,8 @@ pub struct HydrostaticMetrics {
     pub ke_max: Option<Real>,
     /// Mean kinetic energy over the last 20 % of the run over that in 20–40 % [-].
     pub ke_growth: Option<Real>,
-    /// Fluid probes: name, height y [m], hydrostatic ρ0 g (H − y) [Pa], time mean over the last
-    /// half [Pa].
+    /// Fluid probes: name, height y \[m\], hydrostatic ρ0 g (H − y) \[Pa\], time mean over the last
+    /// half \[Pa\].
     pub fluid: Vec<(String, Real, Real, Option<Real>)>,
 }
 
@@ -243,7 +243,7 @@ fn hydrostatic_plots(
 // ---------------------------------------------------------------------------------------------
 // Martin & Moyce (1952)
 
-/// Column width a of the Martin & Moyce case [m].
+/// Column width a of the Martin & Moyce case \[m\].
 pub const MARTIN_MOYCE_A: Real = 0.05715;
 
 /// The front probe as (T, Z) with `T = t √(2g/a)`, `Z = x/a` (back wall at x = 0).
@@ -376,7 +376,7 @@ pub struct BuchnerMetrics {
     pub noise: Option<Real>,
 }
 
-/// Window of the moving average of the Buchner pressure-noise measure [t*].
+/// Window of the moving average of the Buchner pressure-noise measure \[t*\].
 pub const BUCHNER_NOISE_WINDOW: Real = 0.2;
 
 /// The Buchner metrics of a run (probe `P1`).

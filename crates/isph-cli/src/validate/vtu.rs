@@ -8,9 +8,9 @@ use std::path::{Path, PathBuf};
 /// The fluid particles of one frame.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Frame {
-    /// Positions (x, y) [m].
+    /// Positions (x, y) \[m\].
     pub positions: Vec<(Real, Real)>,
-    /// Pressures [Pa].
+    /// Pressures \[Pa\].
     pub pressure: Vec<Real>,
 }
 

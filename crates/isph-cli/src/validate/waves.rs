@@ -39,15 +39,15 @@ pub(super) fn chart(
 // ---------------------------------------------------------------------------------------------
 // Biesel wavemaker sweep
 
-/// Still-water depth h of the sweep [m].
+/// Still-water depth h of the sweep \[m\].
 pub const BIESEL_DEPTH: Real = 0.3;
 /// Gravity g of the sweep [m s⁻²].
 pub const BIESEL_G: Real = 9.81;
-/// Position of the first gauge g0 from the paddle [m] (≥ 3.3 h: evanescent modes have decayed).
+/// Position of the first gauge g0 from the paddle \[m\] (≥ 3.3 h: evanescent modes have decayed).
 pub const BIESEL_X0: Real = 1.0;
 /// Relative tolerance on the wave height at g0 (indicative; validation/wavemaker_biesel).
 pub const BIESEL_HEIGHT_TOL: Real = 0.10;
-/// The full sweep: (kh, H [m], Δx [m]) for each paddle.
+/// The full sweep: (kh, H \[m\], Δx \[m\]) for each paddle.
 pub const BIESEL_FULL: [(Real, Real, Real); 4] = [
     (0.5, 0.03, 0.02),
     (1.0, 0.03, 0.02),
@@ -83,9 +83,9 @@ pub struct BieselRun {
     pub paddle: Paddle,
     /// Dimensionless depth kh [-].
     pub kh: Real,
-    /// Target wave height H [m].
+    /// Target wave height H \[m\].
     pub height: Real,
-    /// Particle spacing Δx [m].
+    /// Particle spacing Δx \[m\].
     pub spacing: Real,
 }
 
@@ -95,7 +95,7 @@ impl BieselRun {
         self.kh / BIESEL_DEPTH
     }
 
-    /// Wavelength L = 2π/k [m].
+    /// Wavelength L = 2π/k \[m\].
     pub fn wavelength(&self) -> Real {
         2.0 * PI / self.k()
     }
@@ -105,7 +105,7 @@ impl BieselRun {
         (BIESEL_G * self.k() * self.kh.tanh()).sqrt()
     }
 
-    /// Period T = 2π/ω [s].
+    /// Period T = 2π/ω \[s\].
     pub fn period(&self) -> Real {
         2.0 * PI / self.omega()
     }
@@ -115,36 +115,36 @@ impl BieselRun {
         group_velocity(self.k(), BIESEL_DEPTH, BIESEL_G)
     }
 
-    /// Gauge stations g0..g3: x0, x0 + L/4, x0 + L/2, x0 + L [m].
+    /// Gauge stations g0..g3: x0, x0 + L/4, x0 + L/2, x0 + L \[m\].
     pub fn gauges(&self) -> [Real; 4] {
         let l = self.wavelength();
         [0.0, 0.25, 0.5, 1.0].map(|f| BIESEL_X0 + f * l)
     }
 
-    /// Start of the damping zone, x0 + 1.25 L [m]; it runs to the tank end.
+    /// Start of the damping zone, x0 + 1.25 L \[m\]; it runs to the tank end.
     pub fn damping_start(&self) -> Real {
         BIESEL_X0 + 1.25 * self.wavelength()
     }
 
-    /// Tank length ⌈(x0 + 2.75 L)/Δx⌉ Δx [m].
+    /// Tank length ⌈(x0 + 2.75 L)/Δx⌉ Δx \[m\].
     pub fn tank_length(&self) -> Real {
         ((BIESEL_X0 + 2.75 * self.wavelength()) / self.spacing).ceil() * self.spacing
     }
 
     /// Tank height: h + 0.3 m, rounded up to a whole number of spacings (the loader requires
-    /// it; every spacing of the sweep divides 0.6 m) [m].
+    /// it; every spacing of the sweep divides 0.6 m) \[m\].
     pub fn tank_height(&self) -> Real {
         ((BIESEL_DEPTH + 0.3) / self.spacing - 1e-9).ceil() * self.spacing
     }
 
-    /// End time 2T + (x0 + L)/c_g + 3T [s]: the 2-period ramp, the travel of the wave front to
+    /// End time 2T + (x0 + L)/c_g + 3T \[s\]: the 2-period ramp, the travel of the wave front to
     /// the last gauge, and the 3-period analysis window.
     pub fn end_time(&self) -> Real {
         let t = self.period();
         2.0 * t + (BIESEL_X0 + self.wavelength()) / self.group_velocity() + 3.0 * t
     }
 
-    /// The analysis window, the last three periods [end − 3T, end] [s].
+    /// The analysis window, the last three periods [end − 3T, end] \[s\].
     pub fn window(&self) -> (Real, Real) {
         let end = self.end_time();
         (end - 3.0 * self.period(), end)
@@ -158,7 +158,7 @@ impl BieselRun {
         }
     }
 
-    /// The stroke the wavemaker uses, S = H / (H/S) [m].
+    /// The stroke the wavemaker uses, S = H / (H/S) \[m\].
     pub fn stroke(&self) -> Real {
         self.height / self.height_to_stroke()
     }
@@ -228,7 +228,7 @@ impl BieselRun {
     }
 }
 
-/// The (kh, H [m], Δx [m]) points of the sweep.
+/// The (kh, H \[m\], Δx \[m\]) points of the sweep.
 pub fn biesel_points(quick: bool) -> &'static [(Real, Real, Real)] {
     if quick {
         &BIESEL_QUICK
@@ -290,9 +290,9 @@ pub fn harmonic_height(
 /// What one sweep run measured.
 #[derive(Clone, Debug, Default)]
 pub struct BieselMetrics {
-    /// Wave height at g0 (2 × harmonic amplitude at ω over the window) [m] and its phase [rad].
+    /// Wave height at g0 (2 × harmonic amplitude at ω over the window) \[m\] and its phase \[rad\].
     pub g0: Option<(Real, Real)>,
-    /// Wave height at g3 [m].
+    /// Wave height at g3 \[m\].
     pub g3: Option<Real>,
     /// Decay per wavelength 1 − H(g3)/H(g0) [-].
     pub decay: Option<Real>,
@@ -566,7 +566,7 @@ pub const SOLITARY_CELERITY_TOL: Real = 0.05;
 pub const SOLITARY_RUNUP_TOL: Real = 0.10;
 
 /// Maximum run-up R at a vertical wall to second order in ε = H/h (Su & Mirie 1980):
-/// `R/h = 2ε + ε²/2` [m] for wave height `height` and depth `depth` [m].
+/// `R/h = 2ε + ε²/2` \[m\] for wave height `height` and depth `depth` \[m\].
 pub fn su_mirie_runup(height: Real, depth: Real) -> Real {
     let e = height / depth;
     depth * (2.0 * e + 0.5 * e * e)
@@ -611,28 +611,28 @@ pub fn celerity_between(a: (Real, Real), b: (Real, Real)) -> Option<Real> {
 pub struct GaugeCrest {
     /// Probe name.
     pub name: String,
-    /// Station x [m].
+    /// Station x \[m\].
     pub x: Real,
-    /// Crest time [s] and amplitude (largest elevation − h) [m] before the run-up peak at the wall.
+    /// Crest time \[s\] and amplitude (largest elevation − h) \[m\] before the run-up peak at the wall.
     pub crest: Option<(Real, Real)>,
 }
 
 /// What the solitary-wave run measured.
 #[derive(Clone, Debug)]
 pub struct SolitaryMetrics {
-    /// Still-water depth h [m].
+    /// Still-water depth h \[m\].
     pub depth: Real,
-    /// Wave height H [m] of the paddle motion.
+    /// Wave height H \[m\] of the paddle motion.
     pub height: Real,
     /// Gauges g2..g5 (the elevation probes other than `wall`).
     pub gauges: Vec<GaugeCrest>,
     /// Celerity from the crest times at g2 and g5 [m s⁻¹].
     pub celerity: Option<Real>,
-    /// Time [s] and height above h [m] of the largest elevation at the `wall` gauge.
+    /// Time \[s\] and height above h \[m\] of the largest elevation at the `wall` gauge.
     pub runup: Option<(Real, Real)>,
-    /// The `wall` gauge's reading at t = 0 minus h [m] (still water: its offset).
+    /// The `wall` gauge's reading at t = 0 minus h \[m\] (still water: its offset).
     pub wall_offset: Option<Real>,
-    /// Wall pressure sensors: name, height z [m], largest pressure [Pa].
+    /// Wall pressure sensors: name, height z \[m\], largest pressure \[Pa\].
     pub pressures: Vec<(String, Real, Option<Real>)>,
 }
 

@@ -45,7 +45,7 @@ impl<const D: usize> Default for CellGrid<D> {
 }
 
 impl<const D: usize> CellGrid<D> {
-    /// Bins `positions` into cells of edge `cell_size` [m] (at least the search radius).
+    /// Bins `positions` into cells of edge `cell_size` \[m\] (at least the search radius).
     pub fn build(&mut self, positions: &[Vector<D>], cell_size: Real) {
         let (lo, hi) = bounding_box(positions);
         self.cell_size = cell_size;

@@ -26,7 +26,7 @@ pub struct PairGeometry<const D: usize> {
 }
 
 impl<const D: usize> PairGeometry<D> {
-    /// `r_ij = r_i − r_j` [m].
+    /// `r_ij = r_i − r_j` \[m\].
     #[inline]
     pub fn r_ij(&self) -> Vector<D> {
         self.r_ij
@@ -50,7 +50,7 @@ impl<const D: usize> PairGeometry<D> {
         self.r_ij * self.f
     }
 
-    /// Squared distance `r_ij²` [m²].
+    /// Squared distance `r_ij²` \[m²\].
     #[inline]
     pub fn r2(&self) -> Real {
         self.r_ij.norm_squared()
@@ -139,7 +139,7 @@ pub struct NeighborList<const D: usize> {
 }
 
 impl<const D: usize> NeighborList<D> {
-    /// Searches all pairs within `radius` [m] at `positions` and evaluates their geometry there.
+    /// Searches all pairs within `radius` \[m\] at `positions` and evaluates their geometry there.
     pub fn build(&mut self, kernel: &Kernel<D>, positions: &[Vector<D>], radius: Real) {
         self.radius = radius;
         self.support = kernel.support();
@@ -249,7 +249,7 @@ impl<const D: usize> NeighborList<D> {
         self.guard_searches
     }
 
-    /// Search radius of the last build [m].
+    /// Search radius of the last build \[m\].
     pub fn radius(&self) -> Real {
         self.radius
     }

@@ -84,7 +84,7 @@ pub struct Assembly {
     pub wet: Vec<bool>,
     /// The assembled (row-scaled) matrix.
     pub matrix: Csr,
-    /// The right-hand side (row-scaled) [Pa].
+    /// The right-hand side (row-scaled) \[Pa\].
     pub rhs: Vec<Real>,
 }
 

@@ -136,7 +136,7 @@ impl Csr {
     /// Matrix–vector product `y = A x` on the calling thread's [`Team`].
     ///
     /// Parallel over the rows of `y`; every `y_i` is written by the one chunk that owns it and is
-    /// summed in [`sparse_dot`]'s order, so the result is bit-identical at any thread count.
+    /// summed in `sparse_dot`'s order, so the result is bit-identical at any thread count.
     /// Allocates nothing.
     ///
     /// # Panics

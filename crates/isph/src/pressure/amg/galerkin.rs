@@ -64,7 +64,7 @@ impl Transpose {
     }
 
     /// `y = R x = Pᵀ x` on `team`, parallel over the rows of `y`, each summed in the order of
-    /// [`sparse_dot`] (bit-identical at any thread count). Allocates nothing.
+    /// `sparse_dot` (bit-identical at any thread count). Allocates nothing.
     pub fn mul_vec(&self, team: &Team, p: &Csr, x: &[f64], y: &mut [f64]) {
         assert_eq!(
             y.len(),

@@ -52,7 +52,7 @@ pub enum Sweep {
 /// work (cutting by rows left the first block, which holds the cheap dummy and wall rows, with a
 /// third of the others' entries: a quarter of the rows but 10 % of the work at Δx = 0.01 m).
 /// [`Blocks::arrange`] also reorders every row of the matrix in place so that the entries whose
-/// column lies in the row's block come first, those left of the diagonal leading ([`RowSplit`]).
+/// column lies in the row's block come first, those left of the diagonal leading (`RowSplit`).
 /// The sweep then reads the block's own, updated values and the other blocks' old values in two
 /// loops without a test per entry, and [`presmooth`] reads the left part in its sweep and the
 /// rest in its residual. Reordering a row leaves the matrix the same; only the order of its sums
