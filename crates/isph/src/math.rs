@@ -175,9 +175,9 @@ pub fn par_rows_mut<A, B, C, F>(
 
 /// Serial in-place running sum `v[r] ← v[0] + … + v[r]`: turns `[0, c_0, c_1, …]` into the
 /// offsets of rows of lengths `c_0, c_1, …` (the CSR offsets of the neighbour list and the PPE
-/// matrix).
-pub fn accumulate(v: &mut [usize]) {
-    let mut acc = 0;
+/// matrix, `usize`; the cell starts of the grid, `u32`).
+pub fn accumulate<T: Copy + Default + std::ops::AddAssign>(v: &mut [T]) {
+    let mut acc = T::default();
     for x in v {
         acc += *x;
         *x = acc;

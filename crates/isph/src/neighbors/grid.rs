@@ -76,11 +76,7 @@ impl<const D: usize> CellGrid<D> {
         for &c in &self.cell_of {
             cell_start[c as usize + 1] += 1;
         }
-        let mut total = 0;
-        for start in cell_start.iter_mut() {
-            total += *start;
-            *start = total;
-        }
+        crate::math::accumulate(cell_start);
         self.sorted.resize(positions.len(), 0);
         for (i, &c) in self.cell_of.iter().enumerate() {
             let next = &mut cell_start[c as usize];
