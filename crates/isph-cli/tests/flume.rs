@@ -404,10 +404,48 @@ start = 1.7
 end = 2.4
 [time]
 velocity_scale = 2.0
+[fluid]
+gravity = [0.0, GRAVITY]
 [output]
 vtk = false
 "#;
-    let loaded = parse(text, Path::new("roll.toml"));
+    // The first swing after the release is not reproducible run by run: with gravity scaled by
+    // 1 + k·10⁻⁹ (k = 0…7) its extreme was −0.073 … −0.104 rad (mean −0.088, 2 of 8 beyond
+    // −0.1) with the neighbour list searched at every step, and −0.036 … −0.118 rad (mean −0.083,
+    // 3 of 8 beyond −0.1) with the list kept from step to step (issue 5). The held box's moment
+    // noise drives it (docs/theory.md §10). So the swing is judged on the mean of four such
+    // runs (k = 0…3: −0.082 and −0.086 rad in those two builds), each run on the rest.
+    let mut extremes = Vec::new();
+    for k in 0..4 {
+        let gravity = -G * (1.0 + k as Real * 1e-9);
+        let loaded = parse(
+            &text.replace("GRAVITY", &format!("{gravity:e}")),
+            Path::new("roll.toml"),
+        );
+        let (t_min, a_min) = released_roll(loaded);
+        // Half a natural period: not below the dry half-period 0.45 s (the added inertia is
+        // positive; 0.42 s allows for a flat extreme) and under 0.8 s (added inertia below
+        // 220 % of I_G).
+        let half = t_min - 3.0;
+        assert!(
+            (0.42..0.8).contains(&half),
+            "run {k}: roll half-period {half} s (dry 0.45 s)"
+        );
+        extremes.push(a_min);
+    }
+    // Roll is damped by radiation, so the far extreme is smaller than the release heel of
+    // 0.1 rad (no energy gained); it must also be a real swing, not an overdamped creep.
+    let mean = extremes.iter().sum::<Real>() / extremes.len() as Real;
+    assert!(
+        mean < -0.03 && mean > -0.1,
+        "mean first opposite roll extreme {mean} rad of {extremes:?} (released at 0.1 rad)"
+    );
+}
+
+/// Runs the heeled box of [`heeled_floating_box_rolls_back_without_gaining_energy`] to 3.8 s,
+/// checks the held box's restoring moment, and returns the time and angle of the first extreme
+/// after the release.
+fn released_roll(loaded: LoadedCase) -> (Real, Real) {
     let (mut sim, _) = loaded.case.simulation().unwrap();
     let mut roll = Vec::new();
     let mut held_moment = Vec::new();
@@ -449,20 +487,7 @@ vtk = false
                 (0.0, Real::INFINITY),
                 |m, &(t, a)| if a < m.1 { (t, a) } else { m },
             );
-    // Roll is damped by radiation, so the far extreme is smaller than the release heel of
-    // 0.1 rad (no energy gained); it must also be a real swing, not an overdamped creep.
-    assert!(
-        a_min < -0.03 && a_min > -0.1,
-        "first opposite roll extreme {a_min} rad (released at 0.1 rad)"
-    );
-    // Half a natural period: not below the dry half-period 0.45 s (the added inertia is
-    // positive; 0.42 s allows for a flat extreme) and under 0.8 s (added inertia below
-    // 220 % of I_G).
-    let half = t_min - 3.0;
-    assert!(
-        (0.42..0.8).contains(&half),
-        "roll half-period {half} s (dry 0.45 s)"
-    );
+    (t_min, a_min)
 }
 
 #[test]

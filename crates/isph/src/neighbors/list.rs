@@ -374,6 +374,16 @@ mod tests {
             .collect()
     }
 
+    /// `n` random positions in the unit square (`seed`), a kernel of support 0.1 and their list
+    /// searched with radius 0.12 (skin 0.02).
+    fn searched_list(n: usize, seed: u64) -> (Vec<Vector<2>>, Kernel<2>, NeighborList<2>) {
+        let positions = random_positions::<2>(n, 1.0, seed);
+        let kernel = Kernel::<2>::new(0.05);
+        let mut list = NeighborList::<2>::default();
+        list.build(&kernel, &positions, 0.12);
+        (positions, kernel, list)
+    }
+
     #[test]
     fn list_equals_brute_force_in_2d_and_3d() {
         check(&random_positions::<2>(600, 1.0, 7), 0.09);
@@ -401,10 +411,7 @@ mod tests {
 
     #[test]
     fn a_move_of_half_the_skin_searches_again() {
-        let positions = random_positions::<2>(400, 1.0, 8);
-        let kernel = Kernel::<2>::new(0.05); // support 0.1, skin 0.02
-        let mut list = NeighborList::<2>::default();
-        list.build(&kernel, &positions, 0.12);
+        let (positions, kernel, mut list) = searched_list(400, 8);
         let mut moved = positions.clone();
         moved[17].x += 0.0099;
         assert!(
@@ -427,10 +434,7 @@ mod tests {
 
     #[test]
     fn evaluate_matches_a_fresh_build_at_moved_positions() {
-        let positions = random_positions::<2>(400, 1.0, 5);
-        let kernel = Kernel::<2>::new(0.05);
-        let mut list = NeighborList::<2>::default();
-        list.build(&kernel, &positions, 0.12);
+        let (positions, kernel, mut list) = searched_list(400, 5);
         let mut s = 99;
         let moved: Vec<Vector<2>> = positions
             .iter()
@@ -450,10 +454,7 @@ mod tests {
     fn a_list_kept_over_many_moves_holds_every_pair_within_the_support() {
         // Random walks of 0.004 per move against a half skin of 0.01: the list is kept for a few
         // moves, searched again when the guard fails, and never misses a pair within 2h.
-        let mut positions = random_positions::<2>(400, 1.0, 3);
-        let kernel = Kernel::<2>::new(0.05); // support 0.1, skin 0.02
-        let mut list = NeighborList::<2>::default();
-        list.build(&kernel, &positions, 0.12);
+        let (mut positions, kernel, mut list) = searched_list(400, 3);
         let mut s = 41;
         let mut searched = 0;
         for _ in 0..40 {
@@ -476,10 +477,7 @@ mod tests {
 
     #[test]
     fn a_stale_list_or_a_new_particle_count_searches_again() {
-        let positions = random_positions::<2>(300, 1.0, 9);
-        let kernel = Kernel::<2>::new(0.05);
-        let mut list = NeighborList::<2>::default();
-        list.build(&kernel, &positions, 0.12);
+        let (positions, kernel, mut list) = searched_list(300, 9);
         assert!(!list.evaluate(&kernel, &positions), "nothing moved");
         list.invalidate();
         assert!(list.evaluate(&kernel, &positions), "re-ordered: searched");
