@@ -154,11 +154,11 @@ def peer_section(isph_rows, peers):
                 name, scheme, dx, n, steps, pw, n * steps / pw if pw else float("nan"), wall / pw,
                 p.get("others_cpu_pct_during", "?")))
     out.append("")
-    searched = ["%s %g m: %.2f" % (r["tag"].rsplit("_", 1)[1], r["spacing"], r["searches"] / r["steps"])
-                for r in isph_rows if r["tag"].startswith("peer_") and "searches" in r and r["steps"]]
+    searched = ["%s %g m: %d" % (r["tag"].rsplit("_", 1)[1], r["spacing"], r["guard_searches"])
+                for r in isph_rows if r["tag"].startswith("peer_") and "guard_searches" in r]
     if searched:
-        out.append("Neighbour searches a step (whole run; the list is kept until a particle has moved "
-                   "half the skin): " + ", ".join(searched) + ".")
+        out.append("Neighbour searches isph repeated because a particle had moved half the skin "
+                   "(whole run): " + ", ".join(searched) + ".")
         out.append("")
     # Where the gap comes from: steps per 0.5 s and time per step, against each peer.
     out.append("Where the gap comes from (isph AMG, mean of a and b, against each peer):")

@@ -60,9 +60,9 @@ pub struct BenchReport {
     pub unconverged: usize,
     /// Stored neighbour pairs per particle (radius `2h + skin`) after the last step.
     pub pairs_per_particle: f64,
-    /// Neighbour searches within the timed steps (the list is kept from step to step until a
-    /// particle has moved half the skin, or the particles were re-ordered or removed).
-    pub searches: usize,
+    /// Neighbour searches repeated within the timed steps because a particle had moved half
+    /// the skin since the step's search.
+    pub guard_searches: usize,
     /// Peak resident memory of the process above its resident size before the case was built,
     /// per particle \[bytes\] (`None` where `/proc/self/status` is not available).
     pub bytes_per_particle: Option<f64>,
@@ -116,8 +116,8 @@ impl BenchReport {
             );
         }
         s += &format!(
-            "neighbours  {:.1} pairs/particle, {} searches in {} steps\n",
-            self.pairs_per_particle, self.searches, self.steps
+            "neighbours  {:.1} pairs/particle, {} searches repeated (a particle moved half the skin)\n",
+            self.pairs_per_particle, self.guard_searches
         );
         s += &match self.bytes_per_particle {
             Some(b) => {
@@ -157,7 +157,7 @@ impl BenchReport {
             .bytes_per_particle
             .map_or("null".to_string(), |b| format!("{b:.1}"));
         format!(
-            "{{\"case\":\"{}\",\"spacing\":{},\"n_fluid\":{},\"n_particles\":{},\"threads\":{},\"preconditioner\":\"{}\",\"steps\":{},\"simulated_s\":{:.6},\"wall_s\":{:.6},\"setup_s\":{:.6},\"fluid_particle_steps_per_s\":{:.1},\"ppe_iterations_mean\":{:.2},\"ppe_iterations_max\":{},\"ppe_rows\":{},\"ppe_nonzeros\":{},\"amg_levels\":[{}],\"unconverged\":{},\"pairs_per_particle\":{:.2},\"searches\":{},\"bytes_per_particle\":{},\"triad_gb_s\":{:.3},\"stage_s\":{{{}}}}}",
+            "{{\"case\":\"{}\",\"spacing\":{},\"n_fluid\":{},\"n_particles\":{},\"threads\":{},\"preconditioner\":\"{}\",\"steps\":{},\"simulated_s\":{:.6},\"wall_s\":{:.6},\"setup_s\":{:.6},\"fluid_particle_steps_per_s\":{:.1},\"ppe_iterations_mean\":{:.2},\"ppe_iterations_max\":{},\"ppe_rows\":{},\"ppe_nonzeros\":{},\"amg_levels\":[{}],\"unconverged\":{},\"pairs_per_particle\":{:.2},\"guard_searches\":{},\"bytes_per_particle\":{},\"triad_gb_s\":{:.3},\"stage_s\":{{{}}}}}",
             self.case,
             self.spacing,
             self.n_fluid,
@@ -176,7 +176,7 @@ impl BenchReport {
             levels,
             self.unconverged,
             self.pairs_per_particle,
-            self.searches,
+            self.guard_searches,
             memory,
             self.triad,
             stages
@@ -286,7 +286,7 @@ pub fn bench(loaded: &LoadedCase, options: &BenchOptions) -> Result<BenchReport>
         }
     }
     sim.reset_stage_times();
-    let searches_before = sim.neighbors.searches();
+    let guard_before = sim.neighbors.guard_searches();
     let t0 = sim.time;
     let (mut steps, mut iterations, mut max_iterations, mut unconverged) = (0, 0, 0, 0);
     let start = Instant::now();
@@ -319,7 +319,7 @@ pub fn bench(loaded: &LoadedCase, options: &BenchOptions) -> Result<BenchReport>
     let ppe_size = (matrix.n_rows(), matrix.nnz());
     let amg_levels = sim.ppe_hierarchy().unwrap_or_default();
     let pairs_per_particle = sim.neighbors.n_pairs() as f64 / sim.particles.len().max(1) as f64;
-    let searches = sim.neighbors.searches() - searches_before;
+    let guard_searches = sim.neighbors.guard_searches() - guard_before;
     drop(sim);
     Ok(BenchReport {
         case: loaded.name.clone(),
@@ -338,7 +338,7 @@ pub fn bench(loaded: &LoadedCase, options: &BenchOptions) -> Result<BenchReport>
         amg_levels,
         unconverged,
         pairs_per_particle,
-        searches,
+        guard_searches,
         bytes_per_particle,
         triad: triad_bandwidth(),
     })

@@ -411,10 +411,10 @@ vtk = false
 "#;
     // The first swing after the release is not reproducible run by run: with gravity scaled by
     // 1 + k·10⁻⁹ (k = 0…7) its extreme was −0.073 … −0.104 rad (mean −0.088, 2 of 8 beyond
-    // −0.1) with the neighbour list searched at every step, and −0.036 … −0.118 rad (mean −0.083,
-    // 3 of 8 beyond −0.1) with the list kept from step to step (issue 5). The held box's moment
-    // noise drives it (docs/theory.md §10). So the swing is judged on the mean of four such
-    // runs (k = 0…3: −0.082 and −0.086 rad in those two builds), each run on the rest.
+    // −0.1), and −0.036 … −0.118 rad (mean −0.083, 3 of 8) with a neighbour list kept from step
+    // to step that was tried in issue 5. The held box's moment noise drives it (docs/theory.md
+    // §10). So the swing is judged on the mean of four such runs (k = 0…3: −0.082 rad, −0.086
+    // with that list), each run on the rest.
     let mut extremes = Vec::new();
     for k in 0..4 {
         let gravity = -G * (1.0 + k as Real * 1e-9);

@@ -47,23 +47,35 @@ fn buchner_quick_impact_time() {
 fn lobovsky_s1_impact_time() {
     // H/Δx = 30 (Δx = 0.01 m, 1 800 fluid particles) to t* = 3 (t = 0.525 s): S1 is hit at
     // t* ≈ 2.41 in the experiment. At Δx = 0.02 m the impact is 0.21 late (outside the 0.167
-    // tolerance of that spacing), so this test uses the next finer spacing.
+    // tolerance of that spacing), so this test uses the next finer spacing. One run's impact
+    // time scatters with rounding: with gravity scaled by 1 + k·10⁻⁹, k = 0…5, it was 2.512,
+    // 2.489, 2.524, 2.523, 2.523 and 2.551 (issue 5; the last beyond the gate of 2.541), so the
+    // gate is on the mean of four such runs (k = 0…3: 2.512).
     let (dx, depth) = (0.01, 0.3);
-    let loaded = prepare(CaseId::Lobovsky2014, dx, Some(0.525)).unwrap();
-    let dir = temp_dir("lobovsky");
-    let record = execute(&loaded, &dir);
-    assert!(record.failure.is_none(), "{:?}", record.failure);
-    let m = lobovsky_metrics(&loaded.case, &record).unwrap();
-    let s1 = &m.sensors[0];
-    assert_eq!(s1.name, "S1");
-    let (sim, exp) = (s1.impact.0.expect("S1 is hit"), s1.impact.1.unwrap());
+    let (mut times, mut exp) = (Vec::new(), Real::NAN);
+    for k in 0..4 {
+        let mut loaded = prepare(CaseId::Lobovsky2014, dx, Some(0.525)).unwrap();
+        let vertical = loaded.case.fluid.gravity.len() - 1;
+        loaded.case.fluid.gravity[vertical] *= 1.0 + k as Real * 1e-9;
+        let dir = temp_dir(&format!("lobovsky{k}"));
+        let record = execute(&loaded, &dir);
+        assert!(record.failure.is_none(), "{:?}", record.failure);
+        let m = lobovsky_metrics(&loaded.case, &record).unwrap();
+        let s1 = &m.sensors[0];
+        assert_eq!(s1.name, "S1");
+        times.push(s1.impact.0.expect("S1 is hit"));
+        exp = s1.impact.1.unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    let sim = times.iter().sum::<Real>() / times.len() as Real;
     let tol = impact_tolerance(dx, depth);
-    println!("S1 impact t* = {sim:.3}, experiment {exp:.3}, tolerance {tol:.3}");
+    println!(
+        "S1 impact t* = {sim:.3} (mean of {times:?}), experiment {exp:.3}, tolerance {tol:.3}"
+    );
     assert!(
         (sim - exp).abs() <= tol,
-        "S1 impact t* = {sim:.3}, experiment {exp:.3}, tolerance {tol:.3}"
+        "S1 impact t* = {sim:.3} (mean of {times:?}), experiment {exp:.3}, tolerance {tol:.3}"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

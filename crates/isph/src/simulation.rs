@@ -201,16 +201,13 @@ struct Scratch<const D: usize> {
     eddy: Vec<Real>,
 }
 
-/// The neighbour-search skin in units of `C_CFL h`. The list is evaluated at `r^n`, `r*` and
-/// `r^{n+1}` of every step and searched again only where a particle has moved half the skin
-/// since its search ([`NeighborList::evaluate`]), or the particles were re-ordered or removed. A
-/// particle moves about `C_CFL h` in a step, so the half skin, `1.25 C_CFL h`, holds the list
-/// for about a step where the flow is fastest and for several where it is slow. Skin `0.25 h` at
-/// the default `C_CFL = 0.1` (it was `0.5 h` at any `C_CFL`): the peer dam break at Δx = 0.01 m
-/// stores 19 instead of 25 pairs a particle. With the list kept across steps, a wider skin
-/// searched less often but cost more in every pair loop: over that run's 0.5 s, 0.6 searches a
-/// step at `2.5`, 0.5 at `3.5` and `4.0` (21.8 and 23.3 pairs a particle), and no step was
-/// faster (docs/theory.md §1).
+/// The neighbour-search skin in units of `C_CFL h`. The list is searched at `r^n` and evaluated
+/// at `r*` and `r^{n+1}`; a particle moves about `C_CFL h` in a step, so the half skin,
+/// `1.25 C_CFL h`, leaves a quarter for `u*` and `u^{n+1}` being faster than the `u^n` that set
+/// the step. A particle that moves further anyway makes the list search again
+/// ([`NeighborList::evaluate`]). Skin `0.25 h` at the default `C_CFL = 0.1` (it was `0.5 h` at any
+/// `C_CFL`): the peer dam break at Δx = 0.01 m stores 19 instead of 25 pairs a particle, and at
+/// 0.02 m no search was repeated in its 0.5 s (docs/theory.md §1).
 const SKIN_PER_CFL: Real = 2.5;
 
 /// A running simulation: parameters, particles and the reusable work space.
@@ -221,8 +218,7 @@ pub struct Simulation<const D: usize> {
     pub kernel: Kernel<D>,
     /// Particles.
     pub particles: Particles<D>,
-    /// Neighbour list: pairs within `2h + skin` at the positions of its last search, geometry at
-    /// the positions of its last evaluation (`r^{n+1}` between steps).
+    /// Neighbour list of the last step (pairs found at `r^n`, geometry at `r*`).
     pub neighbors: NeighborList<D>,
     /// Rigid bodies (tank, paddles, structures, floating bodies) and their motion.
     pub bodies: Bodies<D>,
@@ -345,13 +341,10 @@ impl<const D: usize> Simulation<D> {
         result
     }
 
-    /// Fluid re-ordering when due, then the pair geometry at `r^n`: the list of the last step,
-    /// searched again where Verlet's criterion or a re-ordering requires it
-    /// ([`NeighborList::evaluate`]).
+    /// Fluid re-ordering when due, then the pairs within `2h + skin` at `r^n`.
     fn update_neighbors(&mut self) {
         self.reorder_if_due();
-        self.neighbors
-            .evaluate(&self.kernel, &self.particles.position);
+        self.refresh_neighbors();
     }
 
     /// S3: pair geometry at `r*`, the summation density and the free-surface flags.
@@ -492,7 +485,6 @@ impl<const D: usize> Simulation<D> {
         self.neighbors.cell_order(fluid, &mut self.scratch.order);
         self.particles
             .reorder_fluid(&self.scratch.order, &mut self.scratch.reorder);
-        self.neighbors.invalidate();
         self.scratch.solver.invalidate_preconditioner();
     }
 
@@ -787,7 +779,6 @@ impl<const D: usize> Simulation<D> {
         match bad {
             None => {
                 if p.fluid().into_par_iter().any(|i| outside(&p.position[i])) {
-                    self.neighbors.invalidate();
                     Ok(self.particles.remove_fluid(outside))
                 } else {
                     Ok(0)

@@ -134,10 +134,8 @@ pub struct NeighborList<const D: usize> {
     radius: Real,
     /// The kernel support `2h` of the last search [m]; `radius − support` is the skin.
     support: Real,
-    /// Searches so far ([`Self::build`], and those [`Self::evaluate`] made).
-    searches: usize,
-    /// Whether the particles were re-ordered or removed since the search ([`Self::invalidate`]).
-    stale: bool,
+    /// Searches [`Self::evaluate`] had to repeat because a particle moved too far.
+    guard_searches: usize,
 }
 
 impl<const D: usize> NeighborList<D> {
@@ -145,8 +143,6 @@ impl<const D: usize> NeighborList<D> {
     pub fn build(&mut self, kernel: &Kernel<D>, positions: &[Vector<D>], radius: Real) {
         self.radius = radius;
         self.support = kernel.support();
-        self.searches += 1;
-        self.stale = false;
         assert!(radius > 0.0, "neighbour search radius {radius} m");
         self.grid.build(positions, radius);
         let r2max = radius * radius;
@@ -212,13 +208,9 @@ impl<const D: usize> NeighborList<D> {
     /// Re-evaluates `r_ij`, `W_ij`, `F_ij` of every cached pair at `positions`, the same particles
     /// as the last search. If a particle has moved by `skin / 2` or more since then, the list
     /// could miss a pair within `2h`, so it is searched again at `positions` (same radius) and
-    /// `true` is returned; so it is after [`Self::invalidate`] or when the particle count has
-    /// changed. The rows then change; callers evaluate before they read them.
+    /// `true` is returned. The rows then change; callers evaluate before they read them.
     pub fn evaluate(&mut self, kernel: &Kernel<D>, positions: &[Vector<D>]) -> bool {
-        if self.stale || positions.len() != self.at.len() {
-            self.build(kernel, positions, self.radius);
-            return true;
-        }
+        debug_assert_eq!(positions.len(), self.grid.sorted().len());
         // The largest move since the search, from the rounded positions `a` the search tested:
         // two particles within 2h now were within 2h + |r_i − a_i| + |r_j − a_j| of each other
         // there, under the radius while every move is under half the skin.
@@ -233,6 +225,7 @@ impl<const D: usize> NeighborList<D> {
             .sqrt();
         let half_skin = 0.5 * (self.radius - self.support);
         if moved >= half_skin {
+            self.guard_searches += 1;
             self.build(kernel, positions, self.radius);
             return true;
         }
@@ -251,16 +244,9 @@ impl<const D: usize> NeighborList<D> {
         false
     }
 
-    /// Searches so far: every [`Self::build`], and every search that [`Self::evaluate`] made
-    /// because a particle had moved half the skin or the list was stale.
-    pub fn searches(&self) -> usize {
-        self.searches
-    }
-
-    /// Marks the list stale: the particles were re-ordered or some removed, so its indices no
-    /// longer name the same particles, and the next [`Self::evaluate`] searches again.
-    pub fn invalidate(&mut self) {
-        self.stale = true;
+    /// Searches that [`Self::evaluate`] repeated because a particle had moved half the skin.
+    pub fn guard_searches(&self) -> usize {
+        self.guard_searches
     }
 
     /// Search radius of the last build \[m\].
@@ -374,16 +360,6 @@ mod tests {
             .collect()
     }
 
-    /// `n` random positions in the unit square (`seed`), a kernel of support 0.1 and their list
-    /// searched with radius 0.12 (skin 0.02).
-    fn searched_list(n: usize, seed: u64) -> (Vec<Vector<2>>, Kernel<2>, NeighborList<2>) {
-        let positions = random_positions::<2>(n, 1.0, seed);
-        let kernel = Kernel::<2>::new(0.05);
-        let mut list = NeighborList::<2>::default();
-        list.build(&kernel, &positions, 0.12);
-        (positions, kernel, list)
-    }
-
     #[test]
     fn list_equals_brute_force_in_2d_and_3d() {
         check(&random_positions::<2>(600, 1.0, 7), 0.09);
@@ -411,7 +387,10 @@ mod tests {
 
     #[test]
     fn a_move_of_half_the_skin_searches_again() {
-        let (positions, kernel, mut list) = searched_list(400, 8);
+        let positions = random_positions::<2>(400, 1.0, 8);
+        let kernel = Kernel::<2>::new(0.05); // support 0.1, skin 0.02
+        let mut list = NeighborList::<2>::default();
+        list.build(&kernel, &positions, 0.12);
         let mut moved = positions.clone();
         moved[17].x += 0.0099;
         assert!(
@@ -423,7 +402,7 @@ mod tests {
             list.evaluate(&kernel, &moved),
             "half the skin: searched again"
         );
-        assert_eq!(list.searches(), 2, "the build and the one repeated");
+        assert_eq!(list.guard_searches(), 1);
         // Particle 17 moved 0.0101 and another could move as far towards it: only a new
         // search is sure to hold every pair within 2h.
         let expected = brute_force(&moved, 0.12);
@@ -434,7 +413,10 @@ mod tests {
 
     #[test]
     fn evaluate_matches_a_fresh_build_at_moved_positions() {
-        let (positions, kernel, mut list) = searched_list(400, 5);
+        let positions = random_positions::<2>(400, 1.0, 5);
+        let kernel = Kernel::<2>::new(0.05);
+        let mut list = NeighborList::<2>::default();
+        list.build(&kernel, &positions, 0.12);
         let mut s = 99;
         let moved: Vec<Vector<2>> = positions
             .iter()
@@ -451,10 +433,13 @@ mod tests {
     }
 
     #[test]
-    fn a_list_kept_over_many_moves_holds_every_pair_within_the_support() {
-        // Random walks of 0.004 per move against a half skin of 0.01: the list is kept for a few
-        // moves, searched again when the guard fails, and never misses a pair within 2h.
-        let (mut positions, kernel, mut list) = searched_list(400, 3);
+    fn a_list_evaluated_over_many_moves_holds_every_pair_within_the_support() {
+        // Random walks of 0.004 per move against a half skin of 0.01: the list is evaluated for a
+        // few moves, searched again when the guard fails, and never misses a pair within 2h.
+        let mut positions = random_positions::<2>(400, 1.0, 3);
+        let kernel = Kernel::<2>::new(0.05); // support 0.1, skin 0.02
+        let mut list = NeighborList::<2>::default();
+        list.build(&kernel, &positions, 0.12);
         let mut s = 41;
         let mut searched = 0;
         for _ in 0..40 {
@@ -472,18 +457,6 @@ mod tests {
             searched > 0 && searched < 40,
             "{searched} searches in 40 moves"
         );
-        assert_eq!(list.searches(), 1 + searched);
-    }
-
-    #[test]
-    fn a_stale_list_or_a_new_particle_count_searches_again() {
-        let (positions, kernel, mut list) = searched_list(300, 9);
-        assert!(!list.evaluate(&kernel, &positions), "nothing moved");
-        list.invalidate();
-        assert!(list.evaluate(&kernel, &positions), "re-ordered: searched");
-        assert!(!list.evaluate(&kernel, &positions), "searched once only");
-        let fewer = &positions[..250];
-        assert!(list.evaluate(&kernel, fewer), "particles removed: searched");
-        assert_eq!(list.len(), 250);
+        assert_eq!(list.guard_searches(), searched);
     }
 }
