@@ -8,6 +8,7 @@ use isph::math::{Real, Vector};
 use isph::operators::{Divergence, Gradient};
 use isph::pressure::amg::Coarsening;
 use isph::pressure::assemble::{Extrapolation, WallCondition};
+use isph::pressure::projection::Projection;
 use isph::pressure::solve::{Preconditioner, SolverParams};
 use isph::pressure::source::Source;
 use isph::probes::Probe;
@@ -260,6 +261,9 @@ pub struct MethodSpec {
     /// (hybrid preset).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub source: Option<Source>,
+    /// Projection: `"approximate"` (default) or `{ exact = { laplacian_weight = 0.1 } }`
+    /// (eq. 6.7; it uses the symmetric gradient and the Monaghan divergence).
+    pub projection: Projection,
     /// Pressure gradient: `"corrected_ma2008"` (hybrid preset) or `"standard_sph"`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub gradient: Option<Gradient>,
@@ -297,6 +301,7 @@ impl Default for MethodSpec {
         Self {
             stabilization: Stabilization::default(),
             source: None,
+            projection: Projection::default(),
             gradient: None,
             divergence: Divergence::default(),
             moment_guard: 0.01,
@@ -671,6 +676,7 @@ impl Case {
             smoothing_length: h,
             method: Method {
                 source: self.method.source(),
+                projection: self.method.projection,
                 gradient: self.method.gradient(),
                 divergence: self.method.divergence,
                 moment_guard: self.method.moment_guard,

@@ -11,6 +11,7 @@ use crate::neighbors::NeighborList;
 use crate::operators::{self, Correction, DensityField, Divergence, Gradient};
 use crate::particles::{ParticleKind, Particles, ReorderScratch};
 use crate::pressure::assemble::{Assembly, AssemblyParams, Extrapolation, WallCondition};
+use crate::pressure::projection::{ExactParams, Projection};
 use crate::pressure::solve::{BiCgStab, SolveError, SolveInfo, SolverParams};
 use crate::pressure::source::Source;
 use crate::setup::Aabb;
@@ -49,6 +50,8 @@ pub enum FailurePolicy {
 pub struct Method {
     /// PPE source term.
     pub source: Source,
+    /// How the PPE couples divergence and gradient (approximate, or exact with eq. 6.7).
+    pub projection: Projection,
     /// Pressure-gradient discretisation of the corrector.
     pub gradient: Gradient,
     /// Velocity-divergence discretisation of the source term.
@@ -628,7 +631,8 @@ impl<const D: usize> Simulation<D> {
             0..n,
             &mut div,
         );
-        if self.params.method.divergence == Divergence::Corrected {
+        let exact = self.params.method.projection.is_exact();
+        if self.params.method.divergence == Divergence::Corrected && !exact {
             let fluid = self.particles.fluid();
             operators::corrected_divergence(
                 &self.neighbors,
@@ -649,18 +653,41 @@ impl<const D: usize> Simulation<D> {
             }
         });
         let time_unit = self.kernel.smoothing_length() / self.params.time_step.velocity_scale;
+        // The exact projection's boundary rows impose `D u^{n+1} = 0` (eq. 6.7): their source
+        // is the divergence part alone.
+        let rows = if exact { fluid } else { 0..n };
+        if exact {
+            div[p.boundary()].par_iter_mut().for_each(|b| *b /= dt);
+        }
         self.params.method.source.evaluate(
             dt,
             time_unit,
             self.params.rest_density,
-            &p.density,
-            &mut div,
+            &p.density[rows.clone()],
+            &mut div[rows],
         );
         self.scratch.source = div;
     }
 
-    /// S5: PPE rows by particle kind (eq. 6.2–6.5).
+    /// S5: PPE rows by particle kind (eq. 6.2–6.5), or the rows of the exact projection
+    /// (eq. 6.7).
     fn assemble(&mut self) {
+        if let Projection::Exact { laplacian_weight } = self.params.method.projection {
+            let params = ExactParams {
+                laplacian_weight,
+                eta2: (0.1 * self.kernel.smoothing_length()).powi(2),
+            };
+            let mut assembly = std::mem::take(&mut self.scratch.assembly);
+            assembly.assemble_exact(
+                params,
+                &self.neighbors,
+                &self.particles,
+                self.operator_density(),
+                &self.scratch.source,
+            );
+            self.scratch.assembly = assembly;
+            return;
+        }
         let params = AssemblyParams {
             rest_density: self.params.rest_density,
             gravity: self.params.gravity,
@@ -733,8 +760,13 @@ impl<const D: usize> Simulation<D> {
         s.gradient.resize(fluid.len(), Vector::<D>::zeros());
         let (choice, rho0) = (self.params.method.density, self.params.rest_density);
         let density = density_field(choice, rho0, &self.particles.density);
+        let gradient = if self.params.method.projection.is_exact() {
+            Gradient::StandardSph
+        } else {
+            self.params.method.gradient
+        };
         let fallbacks = operators::gradient(
-            self.params.method.gradient,
+            gradient,
             correction,
             &self.neighbors,
             &self.particles.pressure,

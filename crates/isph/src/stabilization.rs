@@ -6,6 +6,7 @@ use crate::boundary::Collision;
 use crate::free_surface::FreeSurface;
 use crate::operators::{Divergence, Gradient};
 use crate::pressure::assemble::{Extrapolation, WallCondition};
+use crate::pressure::projection::Projection;
 use crate::pressure::source::Source;
 use crate::shifting::Shifting;
 use crate::simulation::{Method, OperatorDensity};
@@ -70,6 +71,7 @@ impl Method {
     pub fn preset(stabilization: Stabilization) -> Method {
         Method {
             source: stabilization.source(),
+            projection: Projection::default(),
             gradient: stabilization.gradient(),
             divergence: Divergence::default(),
             moment_guard: 1e-2,

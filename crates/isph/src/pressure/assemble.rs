@@ -103,6 +103,12 @@ pub struct Assembly {
     pub matrix: Csr,
     /// The right-hand side (row-scaled) \[Pa\].
     pub rhs: Vec<Real>,
+    /// Offsets of each wall particle's dummies in `dummy_list` (exact projection).
+    pub dummy_start: Vec<usize>,
+    /// Dummy indices grouped by wall partner (exact projection).
+    pub dummy_list: Vec<u32>,
+    /// Fill cursor of the grouping.
+    pub dummy_fill: Vec<usize>,
 }
 
 /// Minimum ratio `Σ_j c_wj / Σ_j |c_wj|` of a Neumann row (its diagonal over the sum of its

@@ -3,5 +3,6 @@
 pub mod amg;
 pub mod assemble;
 pub mod csr;
+pub mod projection;
 pub mod solve;
 pub mod source;
