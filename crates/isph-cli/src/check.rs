@@ -4,6 +4,7 @@ use crate::case::{field_line, CaseError, LoadedCase};
 use isph::bodies::Motion;
 use isph::free_surface::FreeSurface;
 use isph::math::Real;
+use isph::pressure::projection::Projection;
 use isph::pressure::source::Source;
 use isph::shifting::{Diffusion, Shifting};
 use std::fmt::Write;
@@ -165,6 +166,16 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
         Source::Mixed { alpha } => in_range("method.source.mixed.alpha", alpha, 0.0, 1.0)?,
         Source::Relaxed { time } => in_range("method.source.relaxed.time", time, 0.01, 100.0)?,
         Source::DivergenceFree | Source::DensityInvariant => {}
+    }
+    // Below 0.01 the particle-scale pressure mode is nearly free and the solve stalls (at 0 it
+    // did not converge in 2000 iterations); above 0.5 the energy bound of eq. 6.8 is lost.
+    if let Projection::Exact { laplacian_weight } = m.projection {
+        in_range(
+            "method.projection.exact.laplacian_weight",
+            laplacian_weight,
+            0.01,
+            0.5,
+        )?;
     }
     in_range("method.moment_guard", m.moment_guard, 1e-8, 0.999)?;
     check_shifting(m.shifting(), &in_range, &fail)?;
@@ -341,9 +352,10 @@ pub fn summary(loaded: &LoadedCase) -> String {
     );
     let _ = writeln!(
         s,
-        "method      stabilization {:?}: source {:?}, gradient {:?}, shifting {:?}, collision {:?}, wall {:?} (extrapolation {:?}), free surface {:?}",
+        "method      stabilization {:?}: source {:?}, projection {:?}, gradient {:?}, shifting {:?}, collision {:?}, wall {:?} (extrapolation {:?}), free surface {:?}",
         c.method.stabilization,
         c.method.source(),
+        c.method.projection,
         c.method.gradient(),
         c.method.shifting(),
         c.method.collision(),

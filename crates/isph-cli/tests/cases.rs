@@ -252,6 +252,17 @@ fn bad_case_files_are_rejected_with_file_line_and_field() {
             && shift.contains("[0, 0.5]"),
         "{shift}"
     );
+    let projection = bad(|t| {
+        t.replace(
+            "[particles]",
+            "[method]\nprojection = { exact = { laplacian_weight = 0.0 } }\n\n[particles]",
+        )
+    });
+    assert!(
+        projection.contains("field `method.projection.exact.laplacian_weight`")
+            && projection.contains("[0.01, 0.5]"),
+        "{projection}"
+    );
     let sensor = bad(|t| {
         t.replace(
             "position = [0.0, 0.005715]",

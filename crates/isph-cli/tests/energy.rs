@@ -139,3 +139,30 @@ fn a_particle_and_a_film_next_to_a_wall_fall_under_gravity() {
         assert!((a + g).abs() < 0.05 * g, "{a} m/s² against −{g}");
     }
 }
+
+/// The exact projection (docs/theory.md §6.6, eq. 6.8) makes no energy in the closed sloshing
+/// tank: over two first-mode periods at Δx = 0.02 m, `KE + PE` plus what the viscosity took
+/// out never exceeds its value after the first step by more than 2 % of the initial kinetic
+/// energy (the gate of issue 23). The approximate projection fails this (docs/theory.md §10).
+#[test]
+fn exact_projection_makes_no_energy_in_a_sloshing_tank() {
+    let mut loaded = load("sloshing_tank_2d.toml");
+    loaded.case.particles.spacing = 0.02;
+    loaded.case.method.projection = isph::pressure::projection::Projection::Exact {
+        laplacian_weight: 0.1,
+    };
+    let (mut sim, _) = loaded.case.simulation().unwrap();
+    let k0 = sim.energies().0;
+    let budget = |sim: &Simulation<2>| sim.mechanical_energy() + sim.energy.dissipated();
+    sim.step().unwrap_or_else(|e| panic!("{e}"));
+    let first = budget(&sim);
+    let mut most: Real = 0.0;
+    while sim.time < 4.1 {
+        sim.step().unwrap_or_else(|e| panic!("{e}"));
+        most = most.max(budget(&sim) - first);
+    }
+    assert!(
+        most <= 0.02 * k0,
+        "energy made {most:.3e} J/m, initial kinetic energy {k0:.3e} J/m"
+    );
+}
