@@ -226,55 +226,11 @@ fn front<const D: usize>(sim: &Simulation<D>, max_height: Real, min_neighbors: u
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::setup::{build, Aabb, FluidBlock, Geometry};
-    use crate::simulation::{FailurePolicy, Method, Params};
-    use crate::stabilization::Stabilization;
-    use crate::time_step::TimeStepParams;
+    use crate::setup::build;
 
     /// A still tank 1 m × 0.6 m with water 0.4 m deep at Δx = 0.1 m (not stepped).
     fn tank() -> Simulation<2> {
-        let dx = 0.1;
-        let tank = Aabb {
-            min: Vector::<2>::new(0.0, 0.0),
-            max: Vector::<2>::new(1.0, 0.6),
-        };
-        let geometry = Geometry {
-            spacing: dx,
-            tank,
-            dummy_layers: 3,
-            fluid: vec![FluidBlock {
-                region: Aabb {
-                    min: tank.min,
-                    max: Vector::<2>::new(1.0, 0.4),
-                },
-                velocity: Vector::<2>::zeros(),
-            }],
-            paddle: None,
-            solids: Vec::new(),
-        };
-        let params = Params {
-            rest_density: 1000.0,
-            viscosity: 1e-6,
-            gravity: Vector::<2>::new(0.0, -9.81),
-            spacing: dx,
-            smoothing_length: 1.2 * dx,
-            method: Method::preset(Stabilization::Hybrid),
-            solver: crate::pressure::solve::SolverParams {
-                rel_tol: 1e-7,
-                abs_tol: 1e-9,
-                max_iters: 100,
-                preconditioner: crate::pressure::solve::Preconditioner::Jacobi,
-            },
-            on_solver_failure: FailurePolicy::Warn,
-            time_step: TimeStepParams::standard(2.0),
-            reorder_interval: 0,
-            spill_height: 0.6,
-            damping: Vec::new(),
-            domain: Aabb {
-                min: Vector::<2>::new(-1.0, -1.0),
-                max: Vector::<2>::new(2.0, 2.0),
-            },
-        };
+        let (geometry, params) = crate::simulation::test_tank(0.1);
         Simulation::new(params, build(&geometry, 1000.0))
     }
 

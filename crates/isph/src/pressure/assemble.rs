@@ -203,17 +203,17 @@ impl Assembly {
             cols[0] = i as u32;
             match kinds[i] {
                 RowKind::Dirichlet => {
-                    vals[0] = 1.0;
+                    fixed_row(cols, vals, None);
                     *rhs = 0.0;
                     return;
                 }
                 RowKind::Dummy => {
-                    let w = particles.wall_partner[i] as usize;
-                    cols[1] = w as u32;
-                    vals[0] = 1.0;
-                    vals[1] = -1.0;
+                    let w = particles.wall_partner[i];
+                    fixed_row(cols, vals, Some(w));
                     *rhs = rho0
-                        * a_dyn.dot(&(particles.position_star[i] - particles.position_star[w]));
+                        * a_dyn.dot(
+                            &(particles.position_star[i] - particles.position_star[w as usize]),
+                        );
                     return;
                 }
                 RowKind::Laplacian => {
@@ -289,6 +289,16 @@ impl Assembly {
             vals.iter_mut().for_each(|v| *v *= scale);
             *rhs *= scale;
         });
+    }
+}
+
+/// Writes the entries of a row that fixes a pressure: `P_i` alone (Dirichlet), or
+/// `P_i − P_w` with the partner `w` (a dummy). The caller sets the right-hand side.
+pub(super) fn fixed_row(cols: &mut [u32], vals: &mut [Real], partner: Option<u32>) {
+    vals[0] = 1.0;
+    if let Some(w) = partner {
+        cols[1] = w;
+        vals[1] = -1.0;
     }
 }
 

@@ -27,7 +27,7 @@
 //! wall particles flagged at the waterline and their dummies), which leaves the energy
 //! inequality intact.
 
-use super::assemble::{Assembly, RowKind};
+use super::assemble::{fixed_row, Assembly, RowKind};
 use crate::math::{accumulate, par_rows_mut, Real, Vector};
 use crate::neighbors::NeighborList;
 use crate::operators::{laplacian_coefficient, DensityField};
@@ -196,14 +196,12 @@ impl Assembly {
             cols[0] = i as u32;
             match kinds[i] {
                 RowKind::Dirichlet => {
-                    vals[0] = 1.0;
+                    fixed_row(cols, vals, None);
                     *rhs = 0.0;
                     return;
                 }
                 RowKind::Dummy => {
-                    cols[1] = particles.wall_partner[i];
-                    vals[0] = 1.0;
-                    vals[1] = -1.0;
+                    fixed_row(cols, vals, Some(particles.wall_partner[i]));
                     *rhs = 0.0;
                     return;
                 }
@@ -380,64 +378,32 @@ mod tests {
     use super::*;
     use crate::pressure::solve::{Preconditioner, SolverParams};
     use crate::pressure::source::Source;
-    use crate::setup::{build, Aabb, FluidBlock, Geometry};
+    use crate::setup::build;
     use crate::shifting::Shifting;
-    use crate::simulation::{FailurePolicy, Method, Params, Simulation};
-    use crate::stabilization::Stabilization;
+    use crate::simulation::{FailurePolicy, Simulation};
     use crate::time_step::TimeStepParams;
     use crate::turbulence::Turbulence;
 
     /// A weightless, inviscid tank 1 m × 0.6 m, water 0.4 m deep at Δx = 0.05 m, started from
     /// a random velocity field (|u| ≤ 0.1 m/s), with only the pressure step acting.
     fn random_tank(projection: Projection, seed: u64) -> Simulation<2> {
-        let dx = 0.05;
-        let tank = Aabb {
-            min: Vector::<2>::new(0.0, 0.0),
-            max: Vector::<2>::new(1.0, 0.6),
-        };
-        let geometry = Geometry {
-            spacing: dx,
-            tank,
-            dummy_layers: 3,
-            fluid: vec![FluidBlock {
-                region: Aabb {
-                    min: tank.min,
-                    max: Vector::<2>::new(1.0, 0.4),
-                },
-                velocity: Vector::<2>::zeros(),
-            }],
-            paddle: None,
-            solids: Vec::new(),
-        };
-        let mut method = Method::preset(Stabilization::Hybrid);
+        let (geometry, mut params) = crate::simulation::test_tank(0.05);
+        let method = &mut params.method;
         method.projection = projection;
         method.source = Source::DivergenceFree;
         method.shifting = Shifting::None;
         method.collision = crate::boundary::Collision::None;
         method.turbulence = Turbulence::None;
-        let params = Params {
-            rest_density: 1000.0,
-            viscosity: 0.0,
-            gravity: Vector::<2>::zeros(),
-            spacing: dx,
-            smoothing_length: 1.2 * dx,
-            method,
-            solver: SolverParams {
-                rel_tol: 1e-12,
-                abs_tol: 1e-14,
-                max_iters: 2000,
-                preconditioner: Preconditioner::Jacobi,
-            },
-            on_solver_failure: FailurePolicy::Stop,
-            time_step: TimeStepParams::standard(1.0),
-            reorder_interval: 0,
-            spill_height: 0.6,
-            damping: Vec::new(),
-            domain: Aabb {
-                min: Vector::<2>::new(-1.0, -1.0),
-                max: Vector::<2>::new(2.0, 2.0),
-            },
+        params.viscosity = 0.0;
+        params.gravity = Vector::<2>::zeros();
+        params.solver = SolverParams {
+            rel_tol: 1e-12,
+            abs_tol: 1e-14,
+            max_iters: 2000,
+            preconditioner: Preconditioner::Jacobi,
         };
+        params.on_solver_failure = FailurePolicy::Stop;
+        params.time_step = TimeStepParams::standard(1.0);
         let mut sim = Simulation::new(params, build(&geometry, 1000.0));
         let mut state = seed;
         let mut next = || {
