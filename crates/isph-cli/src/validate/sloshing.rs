@@ -1,11 +1,13 @@
-//! `sloshing_tank`: free sloshing in a closed, fixed tank (issue 23 §1). The energy the scheme
-//! makes (the `total_energy` of `diagnostics.csv` above its value after the first step) against
-//! the initial kinetic energy (validation/sloshing_tank/README.md).
+//! `sloshing_tank`: free sloshing in a closed, fixed tank (issue 23 §1), started from a uniform
+//! velocity (the shipped case) and from a tilted surface at rest. The energy the scheme makes
+//! (the `total_energy` of `diagnostics.csv` above its value after the first step) against the
+//! energy the start gives the fluid, and the first-mode period of the tilted start against
+//! linear theory (validation/sloshing_tank/README.md).
 
-use super::cases::{execute, CaseId, RunRecord};
+use super::cases::{execute, revalidate, CaseId, RunRecord};
 use super::suite::prepare;
 use super::{CaseReport, Fmt, Gate, Row};
-use crate::case::Case;
+use crate::case::{Case, LoadedCase, RegionSpec};
 use anyhow::Result;
 use isph::math::Real;
 use std::path::Path;
@@ -15,6 +17,104 @@ const ENERGY_TOLERANCE: Real = 0.02;
 
 /// End of the quick run, three first-mode periods \[s\].
 const QUICK_END: Real = 6.2;
+
+/// Surface elevation of the tilted start at the walls \[m\]: `η0(x) = a (1 − 2x/L)`.
+const TILT: Real = 0.01;
+
+/// Columns of fluid boxes that make the tilted surface [-] (0.05 m wide in the 1 m tank; the
+/// surface is a staircase at the lattice anyway: 1 cm over the half tank is one particle row).
+const TILT_COLUMNS: usize = 20;
+
+/// The issue's bound on the first-mode period against linear theory [-].
+const PERIOD_TOLERANCE: Real = 0.01;
+
+/// The shipped case with its water at rest and its surface tilted by [`TILT`]: a staircase of
+/// [`TILT_COLUMNS`] boxes about the same mean depth. A linear tilt puts 8/π² of its amplitude
+/// into the first mode (and only odd modes), so `η(0) − η(L)` oscillates at the first-mode
+/// period.
+fn tilted(loaded: &LoadedCase) -> Result<LoadedCase> {
+    let mut case = loaded.case.clone();
+    let (x0, x1) = (case.tank.min[0], case.tank.max[0]);
+    let (bed, depth) = (case.tank.min[1], mean_depth(&case));
+    let width = (x1 - x0) / TILT_COLUMNS as Real;
+    case.fluid_region = (0..TILT_COLUMNS)
+        .map(|c| {
+            let left = x0 + c as Real * width;
+            let eta = TILT * (1.0 - 2.0 * (left + 0.5 * width - x0) / (x1 - x0));
+            RegionSpec {
+                min: vec![left, bed],
+                max: vec![left + width, bed + depth + eta],
+                velocity: None,
+            }
+        })
+        .collect();
+    revalidate(loaded, case, "tilted start")
+}
+
+/// Mean still-water depth: the fluid area over the tank length \[m\].
+fn mean_depth(case: &Case) -> Real {
+    let area: Real = case
+        .fluid_region
+        .iter()
+        .map(|r| {
+            r.max
+                .iter()
+                .zip(&r.min)
+                .map(|(a, b)| a - b)
+                .product::<Real>()
+        })
+        .sum();
+    area / (case.tank.max[0] - case.tank.min[0])
+}
+
+/// Potential energy the fluid regions hold above a level surface at the mean depth,
+/// `Σ ½ ρ0 g η² w` over the boxes of width `w` and surface elevation `η` [J/m].
+fn released_potential_energy(case: &Case) -> Real {
+    let level = case.tank.min[1] + mean_depth(case);
+    let g = case.gravity_magnitude();
+    case.fluid_region
+        .iter()
+        .map(|r| {
+            let eta = r.max[1] - level;
+            0.5 * case.fluid.density * g * eta * eta * (r.max[0] - r.min[0])
+        })
+        .sum()
+}
+
+/// Mean period of the zero up-crossing cycles of `η(left) − η(right)` \[s\] (the probes
+/// `eta_left` and `eta_right` of the shipped case) after a centred moving average over
+/// `window` \[s\]; `None` without a full cycle. The caller passes the third mode's period: the
+/// average removes that mode (the next one a tilt excites) and passes the first with 0.8 of
+/// its amplitude and its zero crossings unmoved.
+fn first_mode_period(record: &RunRecord, window: Real) -> Option<Real> {
+    let (left, right) = (record.probe("eta_left"), record.probe("eta_right"));
+    let t: Vec<Real> = left.iter().map(|p| p.0).collect();
+    let difference: Vec<Real> = left.iter().zip(&right).map(|(l, r)| l.1 - r.1).collect();
+    smoothed_period(&t, &difference, window)
+}
+
+/// Mean zero up-crossing period of `signal(t)` after a centred moving average over `window`
+/// \[s\], over the part of the record a half window from either end; `None` without a full
+/// cycle.
+fn smoothed_period(t: &[Real], signal: &[Real], window: Real) -> Option<Real> {
+    let (first, last) = (*t.first()?, *t.last()?);
+    let (mut times, mut smooth) = (Vec::new(), Vec::new());
+    for &ti in t {
+        if ti < first + 0.5 * window || ti > last - 0.5 * window {
+            continue;
+        }
+        let inside: Vec<Real> = t
+            .iter()
+            .zip(signal)
+            .filter(|(tj, _)| (**tj - ti).abs() <= 0.5 * window)
+            .map(|(_, y)| *y)
+            .collect();
+        times.push(ti);
+        smooth.push(inside.iter().sum::<Real>() / inside.len() as Real);
+    }
+    let waves = isph::waves::zero_crossing_waves(&times, &smooth);
+    (!waves.is_empty()).then(|| waves.iter().map(|w| w.period).sum::<Real>() / waves.len() as Real)
+}
 
 /// Initial kinetic energy of the case's fluid regions, `Σ ½ ρ0 |u0|² A` [J/m].
 fn initial_kinetic_energy(case: &Case) -> Real {
@@ -34,12 +134,18 @@ fn initial_kinetic_energy(case: &Case) -> Real {
 /// Linear first-mode period of a tank of length `L` and depth `H`: `ω² = g k tanh(k H)`,
 /// `k = π/L` \[s\].
 fn linear_period(length: Real, depth: Real, g: Real) -> Real {
-    let k = std::f64::consts::PI / length;
+    mode_period(length, depth, g, 1)
+}
+
+/// Linear period of mode `n` (`k = nπ/L`) \[s\].
+fn mode_period(length: Real, depth: Real, g: Real, n: u32) -> Real {
+    let k = n as Real * std::f64::consts::PI / length;
     2.0 * std::f64::consts::PI / (g * k * (k * depth).tanh()).sqrt()
 }
 
-/// The metrics of a run, over the initial kinetic energy: the largest energy made, the kinetic
-/// energy over the last first-mode period, and the pressure and shifting work at the end.
+/// The metrics of a run, over the energy `scale` the start gives the fluid \[J/m\]: the largest
+/// energy made, the kinetic energy over the last first-mode period, and the pressure and
+/// shifting work at the end.
 struct Metrics {
     energy_made: Option<Real>,
     last_kinetic: Option<Real>,
@@ -47,8 +153,8 @@ struct Metrics {
     shifting_work: Option<Real>,
 }
 
-fn metrics(case: &Case, record: &RunRecord) -> Metrics {
-    let k0 = initial_kinetic_energy(case);
+fn metrics(case: &Case, record: &RunRecord, scale: Real) -> Metrics {
+    let k0 = scale;
     let total = record.diagnostic("total_energy");
     let energy_made = total.first().map(|&(_, e0)| {
         total
@@ -58,7 +164,7 @@ fn metrics(case: &Case, record: &RunRecord) -> Metrics {
             / k0
     });
     let g = case.gravity_magnitude();
-    let period = linear_period(case.tank.max[0] - case.tank.min[0], case.depth_scale(), g);
+    let period = linear_period(case.tank.max[0] - case.tank.min[0], mean_depth(case), g);
     let end = record.last_time();
     let last: Vec<Real> = record
         .diagnostic("kinetic_energy")
@@ -76,8 +182,46 @@ fn metrics(case: &Case, record: &RunRecord) -> Metrics {
     }
 }
 
-/// Runs the case: the shipped one (Δx = 0.01 m, ten periods), or with `quick` its first three
-/// periods (at Δx = 0.02 m, H/Δx = 5, the mode is not resolved).
+/// The rows of one run `what`, its energies over the energy named `scale`.
+fn energy_rows(name: &str, what: &str, scale: &str, m: &Metrics) -> [Row; 4] {
+    [
+        Row::new(
+            name,
+            &format!("{what}: largest energy made (total_energy above its first value) / {scale}"),
+            m.energy_made,
+            None,
+            Gate::AtMost(ENERGY_TOLERANCE),
+            Fmt::Fixed(3),
+        ),
+        Row::new(
+            name,
+            &format!("{what}: mean KE over the last first-mode period / {scale}"),
+            m.last_kinetic,
+            None,
+            Gate::Report,
+            Fmt::Fixed(3),
+        ),
+        Row::new(
+            name,
+            &format!("{what}: pressure work at the end / {scale}"),
+            m.pressure_work,
+            None,
+            Gate::Report,
+            Fmt::Fixed(3),
+        ),
+        Row::new(
+            name,
+            &format!("{what}: shifting work at the end / {scale}"),
+            m.shifting_work,
+            None,
+            Gate::Report,
+            Fmt::Fixed(3),
+        ),
+    ]
+}
+
+/// Runs the case: the shipped one (Δx = 0.01 m, ten periods) and its tilted start, or with
+/// `quick` their first three periods (at Δx = 0.02 m, H/Δx = 5, the mode is not resolved).
 pub fn sloshing_tank(quick: bool, dir: &Path) -> Result<CaseReport> {
     let id = CaseId::SloshingTank;
     let name = id.name();
@@ -86,59 +230,63 @@ pub fn sloshing_tank(quick: bool, dir: &Path) -> Result<CaseReport> {
     } else {
         id.load()?
     };
-    let record = execute(&loaded, dir);
+    let tilt = tilted(&loaded)?;
     let mut rows = Vec::new();
-    if let Some(e) = &record.failure {
-        rows.push(Row::failed_run(name, e));
+    let mut wall_seconds = 0.0;
+    let runs: [(&LoadedCase, &str, &str, Real); 2] = [
+        (
+            &loaded,
+            "uniform u0",
+            "initial KE",
+            initial_kinetic_energy(&loaded.case),
+        ),
+        (
+            &tilt,
+            "tilted surface",
+            "released PE",
+            released_potential_energy(&tilt.case),
+        ),
+    ];
+    for (k, (run, what, scale_name, scale)) in runs.into_iter().enumerate() {
+        let record = execute(run, &dir.join(["uniform", "tilted"][k]));
+        wall_seconds += record.wall_seconds;
+        if let Some(e) = &record.failure {
+            rows.push(Row::failed_run(name, e));
+        }
+        let m = metrics(&run.case, &record, scale);
+        rows.extend(energy_rows(name, what, scale_name, &m));
+        if k == 1 {
+            let c = &run.case;
+            let (length, depth, g) = (
+                c.tank.max[0] - c.tank.min[0],
+                mean_depth(c),
+                c.gravity_magnitude(),
+            );
+            let theory = linear_period(length, depth, g);
+            let window = mode_period(length, depth, g, 3);
+            rows.push(Row::new(
+                name,
+                &format!("{what}: first-mode period [s] (up-crossings of η_left − η_right averaged over the 3rd mode's period; reference: linear theory)"),
+                first_mode_period(&record, window),
+                Some(theory),
+                Gate::Rel(PERIOD_TOLERANCE),
+                Fmt::Fixed(4),
+            ));
+        }
     }
-    let m = metrics(&loaded.case, &record);
-    rows.extend([
-        Row::new(
-            name,
-            "largest energy made (total_energy above its first value) / initial KE",
-            m.energy_made,
-            None,
-            Gate::AtMost(ENERGY_TOLERANCE),
-            Fmt::Fixed(3),
-        ),
-        Row::new(
-            name,
-            "mean KE over the last first-mode period / initial KE",
-            m.last_kinetic,
-            None,
-            Gate::Report,
-            Fmt::Fixed(3),
-        ),
-        Row::new(
-            name,
-            "pressure work at the end / initial KE",
-            m.pressure_work,
-            None,
-            Gate::Report,
-            Fmt::Fixed(3),
-        ),
-        Row::new(
-            name,
-            "shifting work at the end / initial KE",
-            m.shifting_work,
-            None,
-            Gate::Report,
-            Fmt::Fixed(3),
-        ),
-    ]);
     let c = &loaded.case;
     Ok(CaseReport {
         name: name.into(),
         setup: format!(
-            "Δx = {} m, tank {:.2} m, depth {:.2} m, t_end = {:.1} s",
+            "Δx = {} m, tank {:.2} m, depth {:.2} m, t_end = {:.1} s; uniform u0 and tilted start",
             c.particles.spacing,
             c.tank.max[0] - c.tank.min[0],
-            c.depth_scale(),
+            mean_depth(c),
             c.end_time
         ),
         rows,
         notes: String::new(),
-        wall_seconds: record.wall_seconds,
+        wall_seconds,
     })
 }
 
@@ -154,5 +302,38 @@ mod tests {
         // L = 1 m, H = 0.1 m: ω² = g π tanh(0.1 π), T = 2.052 s.
         let t = linear_period(1.0, 0.1, 9.81);
         assert!((t - 2.052).abs() < 1e-3, "{t}");
+    }
+
+    /// The average over the third mode's period takes that mode out of a record of the first
+    /// and third modes (the tilt's two largest) and leaves the first mode's period.
+    #[test]
+    fn smoothed_period_finds_the_first_mode_under_the_third() {
+        let (t1, t3) = (
+            mode_period(1.0, 0.1, 9.81, 1),
+            mode_period(1.0, 0.1, 9.81, 3),
+        );
+        let t: Vec<Real> = (0..=410).map(|k| 0.05 * k as Real).collect();
+        let two_pi = 2.0 * std::f64::consts::PI;
+        let y: Vec<Real> = t
+            .iter()
+            .map(|&s| (two_pi * s / t1).cos() + 0.3 * (two_pi * s / t3 + 0.4).cos())
+            .collect();
+        let period = smoothed_period(&t, &y, t3).unwrap();
+        assert!((period / t1 - 1.0).abs() < 2e-3, "{period} {t1}");
+    }
+
+    /// The tilted start keeps the mean depth and holds the potential energy of a linear tilt,
+    /// `½ ρ0 g a² L/3`, less the staircase's `1/N²` (N columns).
+    #[test]
+    fn tilted_start_keeps_the_depth_and_releases_the_tilt_energy() {
+        let loaded = CaseId::SloshingTank.load().unwrap();
+        let tilt = tilted(&loaded).unwrap();
+        assert!((mean_depth(&tilt.case) - 0.1).abs() < 1e-12);
+        assert!(initial_kinetic_energy(&tilt.case) == 0.0);
+        let linear = 0.5 * 1000.0 * 9.81 * TILT * TILT / 3.0;
+        let n = TILT_COLUMNS as Real;
+        let staircase = linear * (1.0 - 1.0 / (n * n));
+        let e = released_potential_energy(&tilt.case);
+        assert!((e / staircase - 1.0).abs() < 1e-9, "{e} {staircase}");
     }
 }
