@@ -8,6 +8,7 @@ use super::cases::{execute, revalidate, CaseId, RunRecord};
 use super::suite::prepare;
 use super::{CaseReport, Fmt, Gate, Row};
 use crate::case::{Case, LoadedCase, RegionSpec};
+use crate::structures::{RigidMotionSpec, TankMotionSpec};
 use anyhow::Result;
 use isph::math::Real;
 use std::path::Path;
@@ -24,6 +25,9 @@ const TILT: Real = 0.01;
 /// Columns of fluid boxes that make the tilted surface [-] (0.05 m wide in the 1 m tank; the
 /// surface is a staircase at the lattice anyway: 1 cm over the half tank is one particle row).
 const TILT_COLUMNS: usize = 20;
+
+/// Amplitude of the ring-down run's tank motion \[m\].
+const RING_AMPLITUDE: Real = 0.01;
 
 /// The bound on the first-mode period against linear theory [-].
 const PERIOD_TOLERANCE: Real = 0.01;
@@ -49,6 +53,41 @@ fn tilted(loaded: &LoadedCase) -> Result<LoadedCase> {
         })
         .collect();
     revalidate(loaded, case, "tilted start")
+}
+
+/// The shipped case with its water at rest in a tank that moves along x for one first-mode
+/// period `T`, `X(t) = A sin(2πt/T) sin²(πt/T)` ([`RING_AMPLITUDE`]; the envelope starts and
+/// ends the motion with zero velocity), and then stands still: the sloshing it leaves rings
+/// down in a fixed tank. The motion table is written to `table` (CSV, every 0.01 s). Returns
+/// the case and the time the tank stops \[s\].
+fn ring_down(loaded: &LoadedCase, table: &Path) -> Result<(LoadedCase, Real)> {
+    let mut case = loaded.case.clone();
+    let c = &case;
+    let period = linear_period(
+        c.tank.max[0] - c.tank.min[0],
+        mean_depth(c),
+        c.gravity_magnitude(),
+    );
+    let mut csv = String::from("time, x, z, angle\n");
+    let steps = (period / 0.01).ceil() as usize;
+    for k in 0..=steps {
+        let t = period * k as Real / steps as Real;
+        let phase = std::f64::consts::PI * t / period;
+        let x = RING_AMPLITUDE * (2.0 * phase).sin() * phase.sin().powi(2);
+        csv.push_str(&format!("{t}, {x}, 0, 0\n"));
+    }
+    std::fs::create_dir_all(table.parent().unwrap_or(Path::new(".")))?;
+    std::fs::write(table, csv)?;
+    for r in &mut case.fluid_region {
+        r.velocity = None;
+    }
+    case.tank_motion = Some(TankMotionSpec {
+        pivot: None,
+        motion: RigidMotionSpec::Table {
+            file: std::path::absolute(table)?,
+        },
+    });
+    Ok((revalidate(loaded, case, "ring-down")?, period))
 }
 
 /// Mean still-water depth: the fluid area over the tank length \[m\].
@@ -82,14 +121,15 @@ fn released_potential_energy(case: &Case) -> Real {
 }
 
 /// Mean period of the zero up-crossing cycles of `η(left) − η(right)` \[s\] (the probes
-/// `eta_left` and `eta_right` of the shipped case) after a centred moving average over
-/// `window` \[s\]; `None` without a full cycle. The caller passes the third mode's period: the
+/// `eta_left` and `eta_right` of the shipped case) from time `from` \[s\] on, after a centred
+/// moving average over `window` \[s\]; `None` without a full cycle. The caller passes the third mode's period: the
 /// average removes that mode (the next one a tilt excites) and passes the first with 0.8 of
 /// its amplitude and its zero crossings unmoved.
-fn first_mode_period(record: &RunRecord, window: Real) -> Option<Real> {
+fn first_mode_period(record: &RunRecord, window: Real, from: Real) -> Option<Real> {
     let (left, right) = (record.probe("eta_left"), record.probe("eta_right"));
-    let t: Vec<Real> = left.iter().map(|p| p.0).collect();
-    let difference: Vec<Real> = left.iter().zip(&right).map(|(l, r)| l.1 - r.1).collect();
+    let kept = || left.iter().zip(&right).filter(|(l, _)| l.0 >= from);
+    let t: Vec<Real> = kept().map(|(l, _)| l.0).collect();
+    let difference: Vec<Real> = kept().map(|(l, r)| l.1 - r.1).collect();
     smoothed_period(&t, &difference, window)
 }
 
@@ -144,8 +184,8 @@ fn mode_period(length: Real, depth: Real, g: Real, n: u32) -> Real {
 }
 
 /// The metrics of a run, over the energy `scale` the start gives the fluid \[J/m\]: the largest
-/// energy made, the kinetic energy over the last first-mode period, and the pressure and
-/// shifting work at the end.
+/// energy made after time `from` \[s\] (against the first value from then on), the kinetic
+/// energy over the last first-mode period, and the pressure and shifting work at the end.
 struct Metrics {
     energy_made: Option<Real>,
     last_kinetic: Option<Real>,
@@ -153,9 +193,13 @@ struct Metrics {
     shifting_work: Option<Real>,
 }
 
-fn metrics(case: &Case, record: &RunRecord, scale: Real) -> Metrics {
+fn metrics(case: &Case, record: &RunRecord, scale: Real, from: Real) -> Metrics {
     let k0 = scale;
-    let total = record.diagnostic("total_energy");
+    let total: Vec<(Real, Real)> = record
+        .diagnostic("total_energy")
+        .into_iter()
+        .filter(|&(t, _)| t >= from)
+        .collect();
     let energy_made = total.first().map(|&(_, e0)| {
         total
             .iter()
@@ -220,8 +264,43 @@ fn energy_rows(name: &str, what: &str, scale: &str, m: &Metrics) -> [Row; 4] {
     ]
 }
 
-/// Runs the case: the shipped one (Δx = 0.01 m, ten periods) and its tilted start, or with
-/// `quick` their first three periods (at Δx = 0.02 m, H/Δx = 5, the mode is not resolved).
+/// The energy a run's metrics are measured against.
+enum Scale {
+    /// Named and known before the run [J/m].
+    Given(&'static str, Real),
+    /// The mechanical energy above rest when the tank stops, read from the run.
+    AtStop,
+}
+
+/// One run of the validation.
+struct Run<'a> {
+    loaded: &'a LoadedCase,
+    /// Output folder under the case's.
+    folder: &'static str,
+    /// Label of its rows.
+    what: &'static str,
+    scale: Scale,
+    /// Start of the measured part \[s\].
+    from: Real,
+    /// Whether the first-mode period is measured.
+    period: bool,
+}
+
+/// `KE + PE` at the first sample at or after `stop`, less the potential energy of the first
+/// sample (the water at rest) [J/m].
+fn sloshing_energy(record: &RunRecord, stop: Real) -> Option<Real> {
+    let (ke, pe) = (
+        record.diagnostic("kinetic_energy"),
+        record.diagnostic("potential_energy"),
+    );
+    let rest = pe.first()?.1;
+    let k = ke.iter().position(|&(t, _)| t >= stop)?;
+    Some(ke[k].1 + pe.get(k)?.1 - rest)
+}
+
+/// Runs the case: the shipped one (Δx = 0.01 m, ten periods), its tilted start and a
+/// ring-down after one period of tank motion, or with `quick` their first three periods (at
+/// Δx = 0.02 m, H/Δx = 5, the mode is not resolved).
 pub fn sloshing_tank(quick: bool, dir: &Path) -> Result<CaseReport> {
     let id = CaseId::SloshingTank;
     let name = id.name();
@@ -231,32 +310,57 @@ pub fn sloshing_tank(quick: bool, dir: &Path) -> Result<CaseReport> {
         id.load()?
     };
     let tilt = tilted(&loaded)?;
+    let (ring, stop) = ring_down(&loaded, &dir.join("ring_down_motion.csv"))?;
     let mut rows = Vec::new();
     let mut wall_seconds = 0.0;
-    let runs: [(&LoadedCase, &str, &str, Real); 2] = [
-        (
-            &loaded,
-            "uniform u0",
-            "initial KE",
-            initial_kinetic_energy(&loaded.case),
-        ),
-        (
-            &tilt,
-            "tilted surface",
-            "released PE",
-            released_potential_energy(&tilt.case),
-        ),
+    let runs = [
+        Run {
+            loaded: &loaded,
+            folder: "uniform",
+            what: "uniform u0",
+            scale: Scale::Given("initial KE", initial_kinetic_energy(&loaded.case)),
+            from: 0.0,
+            period: false,
+        },
+        Run {
+            loaded: &tilt,
+            folder: "tilted",
+            what: "tilted surface",
+            scale: Scale::Given("released PE", released_potential_energy(&tilt.case)),
+            from: 0.0,
+            period: true,
+        },
+        Run {
+            loaded: &ring,
+            folder: "ring_down",
+            what: "ring-down after a tank motion",
+            scale: Scale::AtStop,
+            from: stop,
+            period: true,
+        },
     ];
-    for (k, (run, what, scale_name, scale)) in runs.into_iter().enumerate() {
-        let record = execute(run, &dir.join(["uniform", "tilted"][k]));
+    for run in runs {
+        let record = execute(run.loaded, &dir.join(run.folder));
         wall_seconds += record.wall_seconds;
         if let Some(e) = &record.failure {
             rows.push(Row::failed_run(name, e));
         }
-        let m = metrics(&run.case, &record, scale);
-        rows.extend(energy_rows(name, what, scale_name, &m));
-        if k == 1 {
-            let c = &run.case;
+        let (scale_name, scale) = match run.scale {
+            Scale::Given(name, value) => (name, Some(value)),
+            Scale::AtStop => (
+                "sloshing energy at the stop",
+                sloshing_energy(&record, run.from),
+            ),
+        };
+        let m = metrics(
+            &run.loaded.case,
+            &record,
+            scale.unwrap_or(Real::NAN),
+            run.from,
+        );
+        rows.extend(energy_rows(name, run.what, scale_name, &m));
+        if run.period {
+            let c = &run.loaded.case;
             let (length, depth, g) = (
                 c.tank.max[0] - c.tank.min[0],
                 mean_depth(c),
@@ -266,8 +370,8 @@ pub fn sloshing_tank(quick: bool, dir: &Path) -> Result<CaseReport> {
             let window = mode_period(length, depth, g, 3);
             rows.push(Row::new(
                 name,
-                &format!("{what}: first-mode period [s] (up-crossings of η_left − η_right averaged over the 3rd mode's period; reference: linear theory)"),
-                first_mode_period(&record, window),
+                &format!("{}: first-mode period [s] (up-crossings of η_left − η_right averaged over the 3rd mode's period; reference: linear theory)", run.what),
+                first_mode_period(&record, window, run.from),
                 Some(theory),
                 Gate::Rel(PERIOD_TOLERANCE),
                 Fmt::Fixed(4),
@@ -278,7 +382,7 @@ pub fn sloshing_tank(quick: bool, dir: &Path) -> Result<CaseReport> {
     Ok(CaseReport {
         name: name.into(),
         setup: format!(
-            "Δx = {} m, tank {:.2} m, depth {:.2} m, t_end = {:.1} s; uniform u0 and tilted start",
+            "Δx = {} m, tank {:.2} m, depth {:.2} m, t_end = {:.1} s; uniform u0, tilted start, ring-down",
             c.particles.spacing,
             c.tank.max[0] - c.tank.min[0],
             mean_depth(c),
@@ -320,6 +424,29 @@ mod tests {
             .collect();
         let period = smoothed_period(&t, &y, t3).unwrap();
         assert!((period / t1 - 1.0).abs() < 2e-3, "{period} {t1}");
+    }
+
+    /// The ring-down's tank moves for one first-mode period, starting and ending at rest, then
+    /// holds still; its water starts at rest.
+    #[test]
+    fn ring_down_moves_the_tank_for_one_period() {
+        let loaded = CaseId::SloshingTank.load().unwrap();
+        let dir = std::env::temp_dir().join(format!("isph-ring-down-{}", std::process::id()));
+        let table = dir.join("motion.csv");
+        let (ring, stop) = ring_down(&loaded, &table).unwrap();
+        assert!((stop - 2.052).abs() < 1e-3, "{stop}");
+        assert_eq!(initial_kinetic_energy(&ring.case), 0.0);
+        let text = std::fs::read_to_string(&table).unwrap();
+        let x: Vec<Real> = text
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').nth(1).unwrap().trim().parse().unwrap())
+            .collect();
+        let largest = x.iter().fold(0.0, |a: Real, b| a.max(b.abs()));
+        assert!(x[0] == 0.0 && x[x.len() - 1].abs() < 1e-12);
+        assert!(largest > 0.5 * RING_AMPLITUDE && largest <= RING_AMPLITUDE);
+        assert!(ring.case.tank_motion.is_some());
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     /// The tilted start keeps the mean depth and holds the potential energy of a linear tilt,
