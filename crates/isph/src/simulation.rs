@@ -291,7 +291,8 @@ impl<const D: usize> Simulation<D> {
         let mut ppe = self.timed(Stage::Solve, Self::solve_pressure)?; // S6 (and S7's dummies)
         let coupling = self.timed(Stage::Coupling, |s| s.couple_bodies(dt, &mut ppe))?; // S6b
         let n_gradient_fallbacks = self.timed(Stage::Correct, |s| s.correct_and_advance(dt))?; // S7, S8
-                                                                                               // The mechanical energy after S8, then after each later stage that acts (energy ledger).
+
+        // The mechanical energy after S8, then after each later stage that acts (energy ledger).
         let (shift, energy) = self.timed(Stage::Shift, |s| {
             let e = s.mechanical_energy();
             if s.params.method.shifting == Shifting::None {

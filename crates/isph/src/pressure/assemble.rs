@@ -74,6 +74,9 @@ pub enum RowKind {
     Extrapolation,
     /// Dummy row tied to its wall partner.
     Dummy,
+    /// Divergence row of the exact projection (eq. 6.7): an interior fluid particle, or a wall
+    /// particle with its dummies. Only [`Assembly::assemble_exact`] writes it.
+    Divergence,
 }
 
 /// Inputs of the assembly that are not particle fields.
@@ -107,8 +110,6 @@ pub struct Assembly {
     pub dummy_start: Vec<usize>,
     /// Dummy indices grouped by wall partner (exact projection).
     pub dummy_list: Vec<u32>,
-    /// Fill cursor of the grouping.
-    pub dummy_fill: Vec<usize>,
 }
 
 /// Minimum ratio `Σ_j c_wj / Σ_j |c_wj|` of a Neumann row (its diagonal over the sum of its
@@ -268,6 +269,9 @@ impl Assembly {
                     vals[0] = diag;
                     *rhs = r;
                 }
+                RowKind::Divergence => {
+                    unreachable!("row_kind never yields an exact-projection row")
+                }
                 RowKind::Extrapolation => {
                     let mut diag = 0.0;
                     let mut r = 0.0;
@@ -383,7 +387,7 @@ fn stores<const D: usize>(
         RowKind::Extrapolation => {
             g.w() > 0.0 && particles.fluid().contains(&j) && in_front(particles, i, j, side)
         }
-        RowKind::Dirichlet | RowKind::Dummy => false,
+        RowKind::Dirichlet | RowKind::Dummy | RowKind::Divergence => false,
     }
 }
 

@@ -103,16 +103,16 @@ impl Assembly {
             starts[particles.wall_partner[d] as usize + 1] += 1;
         }
         accumulate(starts);
+        // Fill with `starts[w]` as the cursor of wall `w`, which moves it to `starts[w + 1]`;
+        // then shift the offsets back by one wall.
         self.dummy_list.resize(dummies.len(), 0);
-        let mut fill = std::mem::take(&mut self.dummy_fill);
-        fill.clear();
-        fill.extend_from_slice(&starts[..walls.len()]);
         for d in dummies {
             let w = particles.wall_partner[d] as usize;
-            self.dummy_list[fill[w]] = d as u32;
-            fill[w] += 1;
+            self.dummy_list[starts[w]] = d as u32;
+            starts[w] += 1;
         }
-        self.dummy_fill = fill;
+        starts.copy_within(..walls.len(), 1);
+        starts[0] = 0;
         let columns = WallColumns {
             start: &self.dummy_start,
             list: &self.dummy_list,
@@ -126,7 +126,7 @@ impl Assembly {
                 *kind = if particles.free_surface[i] {
                     RowKind::Dirichlet
                 } else {
-                    RowKind::Laplacian
+                    RowKind::Divergence
                 };
             });
         self.kinds[particles.walls()]
@@ -138,7 +138,7 @@ impl Assembly {
                         .members(w)
                         .any(|r| reaches_interior_fluid(list, particles, r));
                 *kind = if wet {
-                    RowKind::Neumann
+                    RowKind::Divergence
                 } else {
                     RowKind::Dirichlet
                 };
@@ -161,7 +161,7 @@ impl Assembly {
         self.wet.par_iter_mut().enumerate().for_each(|(i, wet)| {
             *wet = match particles.kind(i) {
                 ParticleKind::Fluid => true,
-                ParticleKind::Wall => kinds[i] == RowKind::Neumann,
+                ParticleKind::Wall => kinds[i] == RowKind::Divergence,
                 ParticleKind::Dummy => false,
             };
         });
