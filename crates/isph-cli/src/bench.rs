@@ -72,7 +72,7 @@ pub struct BenchReport {
 }
 
 impl BenchReport {
-    /// Fluid particle-steps per second (the peers' measure, ../shared/peers/RESULTS.md).
+    /// Fluid particle-steps per second (the measure of the peer comparison, docs/performance.md).
     pub fn particle_steps_per_second(&self) -> f64 {
         self.n_fluid as f64 * self.steps as f64 / self.wall
     }

@@ -137,7 +137,7 @@ pub struct RegionSpec {
     pub velocity: Option<Vec<Real>>,
 }
 
-/// `[time]`: time-step control (method.md §10).
+/// `[time]`: time-step control (docs/theory.md §8).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TimeSpec {

@@ -35,7 +35,7 @@ use isph::operators::{self, Correction, DensityField, Gradient};
 use isph::particles::Particles;
 use isph::pressure::amg::{AmgPreconditioner, Coarsening};
 use isph::pressure::assemble::{Assembly, AssemblyParams};
-use isph::pressure::solve::{BiCgStab, Preconditioner, SolveError};
+use isph::pressure::solve::{Preconditioner, SolveError, Solver};
 use isph::setup::{build, Geometry};
 use isph::simulation::{OperatorDensity, Params, Simulation, StepReport};
 use std::hint::black_box;
@@ -87,7 +87,7 @@ struct Case {
     /// PPE source of the last step [s⁻²].
     source: Vec<Real>,
     assembly: Assembly,
-    solver: BiCgStab,
+    solver: Solver,
     /// Eddy viscosity `ν_t` of every particle (zero outside the fluid) [m² s⁻¹].
     eddy: Vec<Real>,
     /// Output buffers of the operators.
@@ -147,7 +147,7 @@ impl Case {
             warm_start,
             source,
             assembly: Assembly::default(),
-            solver: BiCgStab::new(),
+            solver: Solver::new(),
             reals: vec![0.0; n],
             vectors: vec![Vector::<2>::zeros(); n],
             flags: vec![false; n],
@@ -155,12 +155,14 @@ impl Case {
         };
         case.assemble();
         let mut x = case.warm_start.clone();
-        let outcome = match case.solver.solve(
-            &mut case.assembly.matrix,
+        let solved = case.solver.solve(
+            std::mem::take(&mut case.assembly.matrix),
             &case.assembly.rhs,
             &mut x,
             &case.sim.params.solver,
-        ) {
+        );
+        case.assembly.matrix = solved.matrix;
+        let outcome = match solved.outcome {
             Ok(info) => format!("{} iterations, converged", info.iterations),
             Err(e) => e.to_string(),
         };
@@ -217,14 +219,15 @@ impl Case {
     /// S6 from the last step's warm start; returns the iterations.
     fn solve(&mut self) -> usize {
         self.reals.copy_from_slice(&self.warm_start);
-        let result = self.solver.solve(
-            &mut self.assembly.matrix,
+        let solved = self.solver.solve(
+            std::mem::take(&mut self.assembly.matrix),
             &self.assembly.rhs,
             &mut self.reals,
             &self.sim.params.solver,
         );
+        self.assembly.matrix = solved.matrix;
         // As the step with `FailurePolicy::Warn`: a solve that stops short is timed as it is.
-        match result {
+        match solved.outcome {
             Ok(info) => info.iterations,
             Err(
                 SolveError::NotConverged { iterations, .. }
@@ -443,8 +446,16 @@ fn stages(c: &mut Criterion) {
         let a = &mut case.assembly.matrix;
         let mut work = vec![0.0; a.n_rows()];
         b.iter(|| {
-            amg.prepare(a, 1, Coarsening::SmoothedAggregation, &mut work)
-                .expect("AMG setup")
+            let prepared = amg
+                .prepare(
+                    std::mem::take(a),
+                    1,
+                    Coarsening::SmoothedAggregation,
+                    &mut work,
+                )
+                .map_err(|(_, message)| message)
+                .expect("AMG setup");
+            *a = prepared.into_matrix();
         })
     });
     stage(c, "ppe/solve_in_pool", cases, |b, case| {

@@ -13,11 +13,30 @@
 //! wall rows (docs/theory.md §5). Loads are the pressure force and moment from the wall
 //! particles (eq. 12.2); floating bodies move under them with gravity (eq. 12.3), coupled to the
 //! pressure solve by Aitken-relaxed sub-iterations (eq. 12.4).
+//!
+//! **Planar only.** The pose has one angle, in the x–z plane, and the floating dynamics three
+//! degrees of freedom: that is rigid-body motion in 2D, not in 3D. The types are generic over
+//! `D` because the particles are, but building bodies (and so a `Simulation`) at `D ≠ 2` is a
+//! compile-time error ([`Planar`]), instead of running with wrong kinematics. 3D bodies need a
+//! rotation type per dimension (a unit quaternion and an angular-velocity vector).
 
 use crate::math::{sum_by, Real, Vector};
 use crate::particles::Particles;
 use rayon::prelude::*;
 use std::sync::Arc;
+
+/// The compile-time refusal of bodies outside 2D: evaluating [`Planar::ONLY`] for `D ≠ 2`
+/// stops the build with its message (the constructors below evaluate it).
+pub struct Planar<const D: usize>;
+
+impl<const D: usize> Planar<D> {
+    /// `()` for `D = 2`; a compile-time error naming the missing 3D rotation otherwise.
+    pub const ONLY: () = assert!(
+        D == 2,
+        "isph: rigid bodies (and so a Simulation) are 2D only: one rotation angle in the x-z \
+         plane; 3D bodies are not implemented yet"
+    );
+}
 
 /// Pose of a rigid body relative to its rest pose.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -160,6 +179,7 @@ pub struct RigidBody<const D: usize> {
 impl<const D: usize> RigidBody<D> {
     /// A body at rest.
     pub fn new(name: impl Into<String>, origin: Vector<D>, motion: Motion<D>) -> Self {
+        let () = Planar::<D>::ONLY;
         Self {
             name: name.into(),
             origin,
@@ -300,6 +320,7 @@ impl<const D: usize> Bodies<D> {
     /// Bodies over `particles` (rest positions taken now). `list[0]` is the tank; a list
     /// shorter than the largest body index in `particles` is completed with fixed bodies.
     pub fn new(particles: &Particles<D>, mut list: Vec<RigidBody<D>>) -> Self {
+        let () = Planar::<D>::ONLY;
         let n_bodies = particles
             .body
             .iter()
@@ -402,7 +423,7 @@ impl<const D: usize> Bodies<D> {
             });
     }
 
-    /// Pressure force and moment on every body from its wall particles at `r*` (method.md §11;
+    /// Pressure force and moment on every body from its wall particles at `r*` (docs/theory.md §12.2;
     /// eq. 12.2): `F = −Σ_w P_w^s ΔA_w n_w`, `M = Σ_w (r_w^s − c) × (−P_w^s ΔA_w n_w)`, with `c`
     /// the body's reference point at `t^{n+1}`. Viscous stress is not included.
     ///

@@ -1,4 +1,4 @@
-//! Free-surface detection (Zheng et al. 2012, reconstructed rule of method.md §7;
+//! Free-surface detection (Zheng et al. 2012, rule reconstructed by this project;
 //! docs/theory.md §4). Surface particles carry the Dirichlet condition `P = 0`.
 
 use crate::kernel::Kernel;
@@ -95,7 +95,7 @@ mod tests {
     use super::*;
     use crate::operators::density_summation;
 
-    /// The calibration rows of method.md §7 (2D, h = 1.2 Δx, flat free surface on a square lattice).
+    /// The lattice calibration rows of docs/theory.md §4 (2D, h = 1.2 Δx, flat free surface on a square lattice).
     #[test]
     fn reproduces_the_calibration_table() {
         let mut pos = Vec::new();

@@ -143,7 +143,7 @@ mod tests {
 
     #[test]
     fn lattice_sum_matches_documented_values() {
-        // method.md §3: Σ_j V_j W_ij on a square lattice with h = 1.2 Δx is 0.9998 (2D).
+        // docs/theory.md §2: Σ_j V_j W_ij on a square lattice with h = 1.2 Δx is 0.9998 (2D).
         let k = Kernel::<2>::new(1.2);
         let mut s = 0.0;
         for i in -3..=3 {

@@ -41,7 +41,6 @@ pub mod shifting;
 pub mod simulation;
 pub mod solids;
 pub mod stabilization;
-pub mod team;
 pub mod time_step;
 pub mod timing;
 pub mod turbulence;

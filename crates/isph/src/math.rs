@@ -14,35 +14,7 @@ pub type Vector<const D: usize> = nalgebra::SVector<Real, D>;
 /// A `D × D` matrix (moment matrices of the corrected gradient).
 pub type Matrix<const D: usize> = nalgebra::SMatrix<Real, D, D>;
 
-/// Number of partial sums of every parallel reduction.
-///
-/// A reduction over `n` items splits them into `N_PARTIALS` contiguous blocks, sums each block
-/// serially, then adds the partials in block order. The split depends on `n` only, so a reduction
-/// gives the same bits at any thread count (a plain `par_iter().sum()` follows work stealing and
-/// does not), and the partials live on the stack, so it allocates nothing.
-pub const N_PARTIALS: usize = 64;
-
-/// Deterministic parallel map-reduce over `0..n`: `Σ_k f(k)` in fixed block order
-/// (see [`N_PARTIALS`]).
-pub fn sum_by<F>(n: usize, f: F) -> Real
-where
-    F: Fn(usize) -> Real + Sync,
-{
-    let block = n.div_ceil(N_PARTIALS).max(1);
-    let mut partial = [0.0; N_PARTIALS];
-    partial.par_iter_mut().enumerate().for_each(|(c, p)| {
-        let lo = (c * block).min(n);
-        let hi = (lo + block).min(n);
-        *p = (lo..hi).map(&f).sum::<Real>();
-    });
-    partial.iter().sum()
-}
-
-/// Deterministic parallel dot product `Σ_k a_k b_k` (fixed block order, see [`N_PARTIALS`]).
-pub fn dot(a: &[Real], b: &[Real]) -> Real {
-    debug_assert_eq!(a.len(), b.len());
-    sum_by(a.len(), |k| a[k] * b[k])
-}
+pub use isph_linalg::reduce::{dot, no_data, par_rows_mut, sum_by, N_PARTIALS};
 
 /// `x^n` by binary powering, inline: the algorithm of `f64::powi` (compiler-rt's `__powidf2`:
 /// multiply into the result at each set bit of `|n|` while squaring `x`, and `1/r` for `n < 0`),
@@ -75,102 +47,6 @@ where
     F: Fn(usize) -> Real + Sync + Send,
 {
     (0..n).into_par_iter().map(f).reduce(|| 0.0, Real::max)
-}
-
-/// `n` units, to fill a per-element slot that a kernel does not need (the per-row data of
-/// [`par_rows_mut`], the second slice of a two-slice team phase): `()` takes no memory, so this
-/// allocates nothing.
-pub fn no_data(n: usize) -> Vec<()> {
-    vec![(); n]
-}
-
-/// Runs `f(row, a_row, b_row, per_row)` in parallel over the rows of two arrays laid out in
-/// compressed-row form (`offsets[r]..offsets[r + 1]` is row `r`), handing each row its own
-/// disjoint mutable slices and its own element of `per_row`. Rows are split recursively with
-/// `rayon::join`, so nothing is allocated and each row is written by exactly one task (gather,
-/// never scatter).
-pub fn par_rows_mut<A, B, C, F>(
-    offsets: &[usize],
-    a: &mut [A],
-    b: &mut [B],
-    per_row: &mut [C],
-    f: &F,
-) where
-    A: Send,
-    B: Send,
-    C: Send,
-    F: Fn(usize, &mut [A], &mut [B], &mut C) + Sync,
-{
-    struct Rows<'s, A, B, C> {
-        a: &'s mut [A],
-        b: &'s mut [B],
-        c: &'s mut [C],
-    }
-    fn split<A: Send, B: Send, C: Send, F: Fn(usize, &mut [A], &mut [B], &mut C) + Sync>(
-        offsets: &[usize],
-        lo: usize,
-        hi: usize,
-        rows: Rows<'_, A, B, C>,
-        f: &F,
-    ) {
-        const SERIAL_ROWS: usize = 256;
-        if hi - lo <= SERIAL_ROWS {
-            let (mut a, mut b) = (rows.a, rows.b);
-            for (r, c) in (lo..hi).zip(rows.c.iter_mut()) {
-                let len = offsets[r + 1] - offsets[r];
-                let (ra, rest_a) = a.split_at_mut(len);
-                let (rb, rest_b) = b.split_at_mut(len);
-                f(r, ra, rb, c);
-                a = rest_a;
-                b = rest_b;
-            }
-            return;
-        }
-        let mid = lo + (hi - lo) / 2;
-        let cut = offsets[mid] - offsets[lo];
-        let (a_lo, a_hi) = rows.a.split_at_mut(cut);
-        let (b_lo, b_hi) = rows.b.split_at_mut(cut);
-        let (c_lo, c_hi) = rows.c.split_at_mut(mid - lo);
-        rayon::join(
-            || {
-                split(
-                    offsets,
-                    lo,
-                    mid,
-                    Rows {
-                        a: a_lo,
-                        b: b_lo,
-                        c: c_lo,
-                    },
-                    f,
-                )
-            },
-            || {
-                split(
-                    offsets,
-                    mid,
-                    hi,
-                    Rows {
-                        a: a_hi,
-                        b: b_hi,
-                        c: c_hi,
-                    },
-                    f,
-                )
-            },
-        );
-    }
-    let n_rows = offsets.len().saturating_sub(1);
-    if n_rows == 0 {
-        return;
-    }
-    let len = offsets[n_rows] - offsets[0];
-    let rows = Rows {
-        a: &mut a[..len],
-        b: &mut b[..len],
-        c: &mut per_row[..n_rows],
-    };
-    split(offsets, 0, n_rows, rows, f);
 }
 
 /// Serial in-place running sum `v[r] ← v[0] + … + v[r]`: turns `[0, c_0, c_1, …]` into the
@@ -258,40 +134,7 @@ pub fn min_symmetric_eigenvalue<const D: usize>(m: &Matrix<D>) -> Real {
 }
 
 #[cfg(test)]
-pub(crate) mod testing {
-    /// `f()` run on a fresh rayon pool of `threads` threads (for the tests that results do not
-    /// depend on the thread count).
-    pub(crate) fn in_pool<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .expect("rayon pool")
-            .install(f)
-    }
-
-    /// Small deterministic generator (Knuth's MMIX LCG); top 53 bits give a uniform in [0, 1).
-    pub(crate) struct Lcg(pub(crate) u64);
-
-    impl Lcg {
-        pub(crate) fn next_u64(&mut self) -> u64 {
-            self.0 = self
-                .0
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1_442_695_040_888_963_407);
-            self.0
-        }
-
-        /// Uniform in [0, 1).
-        pub(crate) fn uniform(&mut self) -> f64 {
-            (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-        }
-
-        /// Uniform integer in [0, n).
-        pub(crate) fn below(&mut self, n: usize) -> usize {
-            ((self.next_u64() >> 33) % n as u64) as usize
-        }
-    }
-}
+pub(crate) use isph_linalg::testing;
 
 #[cfg(test)]
 mod tests {

@@ -9,7 +9,7 @@ use crate::neighbors::{NeighborList, PairGeometry, Row};
 use rayon::prelude::*;
 use std::ops::Range;
 
-/// The density `ρ_i` used inside the operators (method.md §5, "density in S7 and §4.4").
+/// The density `ρ_i` used inside the operators (docs/theory.md §7: the same density in S7 and the Laplacian).
 #[derive(Clone, Copy, Debug)]
 pub enum DensityField<'a> {
     /// The rest density `ρ0` for every particle [kg m⁻³].
@@ -145,7 +145,7 @@ pub fn laplacian_coefficient<const D: usize>(
 /// Settings of the Ma (2008) first-order-consistent gradient (theory.md eq. 3.5).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Correction {
-    /// Near-singular guard `ε_M` [-] (method.md §4.2: 1e-2).
+    /// Near-singular guard `ε_M` [-] (a choice of this project: 1e-2; docs/theory.md §3.5).
     pub epsilon: Real,
     /// Regularisation `η²` of the weights `W/(|e|² + η²)` \[m²\], with `η = 0.1 h` as in the
     /// Laplacian (eq. 3.4).
@@ -469,7 +469,7 @@ mod tests {
             .iter()
             .map(|&r| (laplacian_of_quadratic(r) - 4.0).abs() / 4.0)
             .collect();
-        // method.md §4.4 documents ∇²(x²) = 1.96 at h = 1.2Δx: a 2 % lattice error.
+        // docs/theory.md §3.4: ∇²(x²) = 1.96 at h = 1.2Δx, a 2 % lattice error.
         assert!(errors[0] < 0.03, "errors {errors:?}");
         // The error must fall as the support holds more particles; what remains at large h/Δx
         // is the η² = 0.01 h² regularisation, about 1 %.
@@ -481,7 +481,7 @@ mod tests {
 
     #[test]
     fn ppe_laplacian_matches_the_documented_lattice_values_in_2d_and_3d() {
-        // method.md §4.4: ∇²(x²) on a lattice with h = 1.2 Δx is 1.96 (2D) and 1.95 (3D), exact 2
+        // docs/theory.md §3.4: ∇²(x²) on a lattice with h = 1.2 Δx is 1.96 (2D) and 1.95 (3D), exact 2
         // (values given to two decimals, with the η² = 0.01 h² regularisation included).
         fn lap_x2<const D: usize>() -> Real {
             let pos = lattice::<D>(9, 0.0, 100.0, 1);
@@ -527,7 +527,7 @@ mod tests {
 
     #[test]
     fn viscous_term_converges_with_smoothing_ratio() {
-        // method.md §4.3: 1.58 at h = 1.2Δx (lattice anisotropy), 1.97 at h = 3Δx; exact 2.
+        // docs/theory.md §3.3: 1.58 at h = 1.2Δx (lattice anisotropy), 1.97 at h = 3Δx; exact 2.
         let coarse = viscous_of_shear(1.2);
         let fine = viscous_of_shear(3.0);
         assert!((coarse - 1.58).abs() < 0.02, "h = 1.2 Δx: {coarse}");

@@ -7,7 +7,7 @@
 use crate::math::{Real, Vector};
 use std::ops::Range;
 
-/// What a particle is (method.md §1).
+/// What a particle is (docs/theory.md §1).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum ParticleKind {
     /// Fluid particle: carries the flow, PPE unknown unless on the free surface.
@@ -60,7 +60,7 @@ pub struct Particles<const D: usize> {
     pub pressure: Vec<Real>,
     /// Summation density at the predicted positions `ρ*` [kg m⁻³].
     pub density: Vec<Real>,
-    /// Free-surface flag (fluid only), set every step (method.md §7).
+    /// Free-surface flag (fluid only), set every step (docs/theory.md §4).
     pub free_surface: Vec<bool>,
     /// Surface element `ΔA_w` of each wall particle [m^(D−1)]: the wall area it stands for, so
     /// that `ΔA_w n_w` is its share of the surface (Δx on a flat face, √2 Δx at a lattice corner

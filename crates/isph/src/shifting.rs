@@ -1,4 +1,4 @@
-//! Particle shifting (stage S9; method.md §8, docs/theory.md §7.4): small displacements that
+//! Particle shifting (stage S9; Lind et al. 2012, docs/theory.md §7.4): small displacements that
 //! keep the particle distribution regular, followed by a Taylor correction of the velocity.
 
 use crate::kernel::Kernel;

@@ -1,4 +1,4 @@
-//! The simulation state and one projection step (method.md §5; docs/theory.md §7).
+//! The simulation state and one projection step (Shao & Lo 2003; docs/theory.md §7).
 
 use crate::absorption::DampingZone;
 use crate::bodies::{Bodies, RigidBody};
@@ -12,7 +12,7 @@ use crate::operators::{self, Correction, DensityField, Divergence, Gradient};
 use crate::particles::{ParticleKind, Particles, ReorderScratch};
 use crate::pressure::assemble::{Assembly, AssemblyParams, Extrapolation, WallCondition};
 use crate::pressure::projection::{ExactParams, Projection};
-use crate::pressure::solve::{BiCgStab, SolveError, SolveInfo, SolverParams};
+use crate::pressure::solve::{SolveError, SolveInfo, Solver, SolverParams};
 use crate::pressure::source::Source;
 use crate::setup::Aabb;
 use crate::shifting::{ShiftInputs, ShiftReport, ShiftScratch, Shifting};
@@ -23,7 +23,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
-/// Which density the Laplacian and the corrector use (method.md §5; they must agree).
+/// Which density the Laplacian and the corrector use (docs/theory.md §7; they must agree).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum OperatorDensity {
@@ -149,7 +149,7 @@ pub struct StepReport {
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum StepError {
     /// The PPE solve failed and the policy is [`FailurePolicy::Stop`] (or it broke down).
-    #[error("at t = {time:.6} s: {source}")]
+    #[error("at t = {time:.6} s: PPE {source}")]
     PressureNotConverged {
         /// Time at the start of the failed step \[s\].
         time: Real,
@@ -201,7 +201,7 @@ struct Scratch<const D: usize> {
     /// The pressure gradient of S7 (fluid).
     gradient: Vec<Vector<D>>,
     assembly: Assembly,
-    solver: BiCgStab,
+    solver: Solver,
     order: Vec<u32>,
     reorder: ReorderScratch,
     shift: ShiftScratch<D>,
@@ -275,7 +275,7 @@ impl<const D: usize> Simulation<D> {
             .build(&self.kernel, &self.particles.position, radius);
     }
 
-    /// One projection step (method.md §5; Shao & Lo 2003, Zhang et al. 2018), stages S0–S11.
+    /// One projection step (Shao & Lo 2003, Zhang et al. 2018; docs/theory.md §7), stages S0–S11.
     pub fn step(&mut self) -> Result<StepReport, StepError> {
         let dt_choice = self.timed(Stage::TimeStep, |s| s.select_time_step())?; // S0
         let dt = dt_choice.dt;
@@ -711,13 +711,14 @@ impl<const D: usize> Simulation<D> {
     /// S6: BiCGSTAB solve warm-started from `P^n`; applies the failure policy.
     fn solve_pressure(&mut self) -> Result<(SolveInfo, bool), StepError> {
         let s = &mut self.scratch;
-        let result = s.solver.solve(
-            &mut s.assembly.matrix,
+        let solved = s.solver.solve(
+            std::mem::take(&mut s.assembly.matrix),
             &s.assembly.rhs,
             &mut self.particles.pressure,
             &self.params.solver,
         );
-        match result {
+        s.assembly.matrix = solved.matrix;
+        match solved.outcome {
             Ok(info) => Ok((info, true)),
             Err(
                 SolveError::NotConverged {

@@ -1,4 +1,4 @@
-//! Stabilization presets (method.md §9, docs/theory.md §7.5): the `stabilization` key of the case
+//! Stabilization presets (docs/theory.md §7.5): the `stabilization` key of the case
 //! picks the source term, pressure gradient, shifting and collision model together; a case may
 //! still set any of them on its own, which then overrides the preset.
 

@@ -1,4 +1,4 @@
-//! Adaptive time step (method.md §10; docs/theory.md §8).
+//! Adaptive time step (Shao & Lo 2003; docs/theory.md §8).
 
 use crate::math::Real;
 use serde::{Deserialize, Serialize};
@@ -52,7 +52,7 @@ pub enum TimeStepLimit {
 }
 
 impl TimeStepParams {
-    /// The defaults of method.md §10 and docs/theory.md §8 for a case of velocity scale
+    /// The defaults of docs/theory.md §8 for a case of velocity scale
     /// `u_ref` [m s⁻¹]: `C_CFL = 0.1`, `C_ν = 0.125`, `C_f = 0.25`, `Δt_max = 10⁻³ s`, floor
     /// `φ = 1`, `C_s = 1` (the surface-mode limit left to `Δt_max`).
     pub fn standard(velocity_scale: Real) -> Self {

@@ -1,4 +1,4 @@
-//! Assembly of the PPE by particle kind (method.md §6.2–6.3; docs/theory.md §6.2–6.4).
+//! Assembly of the PPE by particle kind (docs/theory.md §6.2–6.4).
 //!
 //! One unknown per particle (fluid, wall and dummy). Rows, in positive-diagonal form:
 //!
@@ -13,7 +13,7 @@
 //! A wall row whose corrected gradient is near-singular, or whose Neumann diagonal is weak, falls
 //! back to the hydrostatic extrapolation from its fluid neighbours,
 //! `Σ_f W_wf (P_w − P_f) = ρ0 Σ_f W_wf (g − U̇)·(r_w − r_f)`. Keeping the dummy pressures as
-//! explicit two-entry rows is equivalent to substituting them (method.md §6.2) and lets the
+//! explicit two-entry rows is equivalent to substituting them (docs/theory.md §6.2) and lets the
 //! solve fill them (stage S7). Every row is finally divided by its diagonal: this is the Jacobi
 //! (diagonal) preconditioner applied once, and it puts residuals of all row kinds on one scale.
 
@@ -33,11 +33,11 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum WallCondition {
-    /// The Ma (2008) corrected gradient projected on the wall normal (method.md §6.3, option 1).
+    /// The Ma (2008) corrected gradient projected on the wall normal (eq. 6.4, docs/theory.md §6.3).
     #[default]
     NeumannGradient,
     /// Shao–Lo style: the wall row is the ordinary Laplacian row; the dummies carry the Neumann
-    /// condition through their hydrostatic extrapolation (method.md §6.3, alternative).
+    /// condition through their hydrostatic extrapolation (in the style of Shao & Lo 2003; docs/theory.md §6.3).
     LaplacianRow,
     /// Kernel-weighted hydrostatic extrapolation from the fluid neighbours (the form of Adami,
     /// Hu & Adams 2012, here as an implicit PPE row):

@@ -6,7 +6,7 @@
 //! entry (a singular coarse operator, e.g. a closed tank without a free surface) is treated as
 //! zero and its unknown set to `0`, which solves the consistent part of the system.
 
-use crate::pressure::csr::Csr;
+use crate::csr::Csr;
 
 /// Relative size below which a pivot counts as zero.
 const SINGULAR_PIVOT: f64 = 1e-13;

@@ -11,7 +11,7 @@
 
 use algebra_linear::sparse::amgcl::{amg_setup, Amg, AmgParams, Parallelism};
 
-use crate::pressure::csr::Csr;
+use crate::csr::Csr;
 
 /// The crate's hierarchy and the buffers used to hand the matrix over.
 #[derive(Debug, Default)]

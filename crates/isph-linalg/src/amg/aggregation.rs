@@ -24,7 +24,7 @@
 //! All buffers are kept between setups, so a setup of a hierarchy of the same shape as the last
 //! one allocates nothing.
 
-use crate::pressure::csr::Csr;
+use crate::csr::Csr;
 
 /// `θ₀`, the strength threshold of the finest level: 0.08, Vaněk et al. (1996) §5 for 2D
 /// problems, also AMGCL's default.

@@ -4,9 +4,9 @@
 //! Written here because our [`Csr`] keeps `u32` columns, unsorted rows and repeated entries (the
 //! assembly's form), and the products must reuse their output buffers from one setup to the next
 //! (no allocation once the hierarchy's shape has settled); the sparse crates we measured
-//! (`../shared/docs/dependencies.md`) allocate their results.
+//! (the project's dependency study) allocate their results.
 
-use crate::pressure::csr::{sparse_dot, Csr};
+use crate::csr::{sparse_dot, Csr};
 use crate::team::Team;
 
 /// The restriction `R = Pᵀ`, kept as positions in `P`: row `J` lists the entries of column `J`
@@ -158,8 +158,8 @@ pub fn galerkin(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::math::testing::Lcg;
-    use crate::pressure::csr::tests::to_dense as dense;
+    use crate::csr::tests::to_dense as dense;
+    use crate::testing::Lcg;
 
     fn random(rows: usize, cols: usize, per_row: usize, rng: &mut Lcg) -> Csr {
         let mut a = Csr::new();

@@ -20,6 +20,14 @@
 //! deadlock, and when the leader returns, a late helper finds the team closed and returns at
 //! once.
 //!
+//! **Who may start a phase.** Only the leader: [`run`] hands its closure a [`Team`], a handle
+//! that is neither `Sync` nor `Send`, so no chunk of a phase (a `Sync` closure, run on other
+//! threads) can capture it and start a nested phase, which would reset the shared chunk count
+//! while helpers still run chunks that borrow the outer phase's stack. The shared state
+//! (`Crew`) has no public face, and the module is private to the crate: the solver's kernels
+//! are its only users. `tests::nested_phases_do_not_compile` keeps the rule checked by the
+//! compiler.
+//!
 //! **Determinism.** A phase's chunks are fixed by the caller from the problem alone (rows,
 //! blocks), never from the threads, and each chunk writes only its own outputs; [`Team::sum`]
 //! and [`Team::rows_sum`] add fixed blocks' partial sums in block order. So the results are
@@ -36,11 +44,13 @@
 
 #![allow(unsafe_code)]
 
+use std::cell::Cell;
+use std::marker::PhantomData;
 use std::ops::Range;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, AtomicPtr, AtomicU64, AtomicUsize, Ordering};
 
-use crate::math::{no_data, N_PARTIALS};
+use crate::reduce::{no_data, N_PARTIALS};
 
 /// Most chunks of one phase (one claim stamp each).
 pub const MAX_CHUNKS: usize = 256;
@@ -81,8 +91,8 @@ struct Stamp(AtomicU64);
 /// The work of a phase, `f(chunk)`.
 type Job<'a> = &'a (dyn Fn(usize) + Sync);
 
-/// A running team (see the module documentation). Handed to the leader's closure by [`run`].
-pub struct Team {
+/// The state a running team shares between its leader and its helpers (module documentation).
+struct Crew {
     /// The current phase and its chunk count ([`pack`]).
     phase: AtomicU64,
     /// Chunk `c` is claimed in phase `p` by raising `stamps[c]` from below `p` to `p`.
@@ -100,10 +110,19 @@ pub struct Team {
     size: usize,
 }
 
+/// The leader's handle on a running team, handed to the closure of [`run`]: every parallel
+/// phase starts from it. Not `Sync` (and so `&Team` is not `Send`): a phase's chunks cannot
+/// reach it, so phases never nest (module documentation).
+pub struct Team<'c> {
+    crew: &'c Crew,
+    /// Makes the handle `!Sync` (`Cell` is `Send` but not `Sync`).
+    _leader_only: PhantomData<Cell<()>>,
+}
+
 /// Runs `leader` with a team of the current rayon pool's threads and returns its result.
 /// Outside a pool of several threads the leader runs alone (every phase on the calling thread).
-pub fn run<R: Send>(leader: impl FnOnce(&Team) -> R + Send) -> R {
-    let team = Team {
+pub fn run<R: Send>(leader: impl FnOnce(&Team<'_>) -> R + Send) -> R {
+    let team = Crew {
         phase: AtomicU64::new(pack(0, 0)),
         stamps: std::array::from_fn(|_| Stamp(AtomicU64::new(0))),
         done: AtomicUsize::new(0),
@@ -121,18 +140,25 @@ pub fn run<R: Send>(leader: impl FnOnce(&Team) -> R + Send) -> R {
 }
 
 /// `helpers` helpers started through nested `rayon::join`s around the leader.
-fn with_helpers<R: Send>(team: &Team, helpers: usize, leader: impl FnOnce(&Team) -> R + Send) -> R {
+fn with_helpers<R: Send>(
+    team: &Crew,
+    helpers: usize,
+    leader: impl FnOnce(&Team<'_>) -> R + Send,
+) -> R {
     if helpers == 0 {
         // Closed on the way out, by a panic too: `rayon::join` waits for the helpers before it
         // passes the leader's panic on.
         let _close = Close(team);
-        return leader(team);
+        return leader(&Team {
+            crew: team,
+            _leader_only: PhantomData,
+        });
     }
     rayon::join(|| with_helpers(team, helpers - 1, leader), || team.help()).0
 }
 
 /// Closes the team when dropped.
-struct Close<'a>(&'a Team);
+struct Close<'a>(&'a Crew);
 
 impl Drop for Close<'_> {
     fn drop(&mut self) {
@@ -151,19 +177,7 @@ fn backoff(spins: &mut u32) {
     }
 }
 
-impl Team {
-    /// Threads the team may use (its helpers may not all turn up).
-    pub fn size(&self) -> usize {
-        self.size
-    }
-
-    /// Chunks of an element-wise phase over `n` elements: [`CHUNKS_PER_THREAD`] per thread, of
-    /// at least [`MIN_ROW_CHUNK`] elements. Only the work split depends on the threads: each
-    /// element is computed by one chunk, alone.
-    pub fn row_chunks(&self, n: usize) -> usize {
-        (n / MIN_ROW_CHUNK).clamp(1, CHUNKS_PER_THREAD * self.size)
-    }
-
+impl Crew {
     /// A helper: runs chunks of each phase until the leader closes the team.
     fn help(&self) {
         let member = self.joined.fetch_add(1, Ordering::Relaxed);
@@ -215,39 +229,54 @@ impl Team {
             }
         }
     }
+}
+
+impl Team<'_> {
+    /// Threads the team may use (its helpers may not all turn up).
+    pub fn size(&self) -> usize {
+        self.crew.size
+    }
+
+    /// Chunks of an element-wise phase over `n` elements: [`CHUNKS_PER_THREAD`] per thread, of
+    /// at least [`MIN_ROW_CHUNK`] elements. Only the work split depends on the threads: each
+    /// element is computed by one chunk, alone.
+    pub fn row_chunks(&self, n: usize) -> usize {
+        (n / MIN_ROW_CHUNK).clamp(1, CHUNKS_PER_THREAD * self.crew.size)
+    }
 
     /// Runs `f(c)` for every chunk `c < chunks`, on the leader and the helpers; returns when all
-    /// are done. Must be called by the leader (the closure of [`run`]).
-    pub fn phase(&self, chunks: usize, f: &(dyn Fn(usize) + Sync)) {
+    /// are done. Only the leader has a [`Team`], so phases never nest.
+    fn phase(&self, chunks: usize, f: &(dyn Fn(usize) + Sync)) {
         assert!(chunks <= MAX_CHUNKS, "a phase of {chunks} chunks");
         if chunks == 0 {
             return;
         }
-        if self.size == 1 || chunks == 1 {
+        if self.crew.size == 1 || chunks == 1 {
             (0..chunks).for_each(f);
             return;
         }
-        let (phase, _) = unpack(self.phase.load(Ordering::Relaxed));
+        let crew = self.crew;
+        let (phase, _) = unpack(crew.phase.load(Ordering::Relaxed));
         let phase = phase + 1;
         // The slot lives on this frame, which outlives every chunk of the phase (the wait
         // below is for all of them).
         let slot: Job<'_> = f;
-        self.job
+        crew.job
             .store(&slot as *const Job<'_> as *mut (), Ordering::Release);
-        self.done.store(0, Ordering::Relaxed);
-        self.phase.store(pack(phase, chunks), Ordering::Release);
+        crew.done.store(0, Ordering::Relaxed);
+        crew.phase.store(pack(phase, chunks), Ordering::Release);
         // A panic must not unwind this frame while helpers may still run chunks that borrow
         // it: it is passed on once the phase is over.
-        self.work(0, phase, chunks, &|c| {
+        crew.work(0, phase, chunks, &|c| {
             if catch_unwind(AssertUnwindSafe(|| f(c))).is_err() {
-                self.poisoned.store(true, Ordering::Release);
+                crew.poisoned.store(true, Ordering::Release);
             }
         });
         let mut spins = 0;
-        while self.done.load(Ordering::Acquire) < chunks {
+        while crew.done.load(Ordering::Acquire) < chunks {
             backoff(&mut spins);
         }
-        if self.poisoned.load(Ordering::Acquire) {
+        if crew.poisoned.load(Ordering::Acquire) {
             panic!("a team chunk panicked");
         }
     }
@@ -319,7 +348,7 @@ impl Team {
             .sum()
     }
 
-    /// `(a, b) = Σ_k a_k b_k` in the blocks of [`crate::math::dot`] (the same bits).
+    /// `(a, b) = Σ_k a_k b_k` in the blocks of [`crate::reduce::dot`] (the same bits).
     pub fn dot(&self, a: &[f64], b: &[f64]) -> f64 {
         assert_eq!(a.len(), b.len(), "Team::dot: lengths differ");
         let n = a.len();
@@ -457,10 +486,24 @@ impl<T> SendPtr<T> {
 unsafe impl<T: Send> Send for SendPtr<T> {}
 unsafe impl<T: Send> Sync for SendPtr<T> {}
 
+/// `nested_phases_do_not_compile`: if [`Team`] were `Sync`, `_` below would have two
+/// candidates (`()` and `LeaderIsSync`) and the crate would not compile. A phase's closure must
+/// be `Sync`, which a closure holding `&Team` is only when `Team` is; so no chunk can start a
+/// phase (the check that Miri cannot run here: this toolchain has no Miri).
+const _: () = {
+    trait AmbiguousIfSync<Marker> {
+        fn check() {}
+    }
+    impl<T: ?Sized> AmbiguousIfSync<()> for T {}
+    struct LeaderIsSync;
+    impl<T: ?Sized + Sync> AmbiguousIfSync<LeaderIsSync> for T {}
+    let _ = <Team<'static> as AmbiguousIfSync<_>>::check;
+};
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::math::testing::in_pool;
+    use crate::testing::in_pool;
 
     #[test]
     fn phases_cover_every_chunk_once_at_any_thread_count() {
@@ -496,7 +539,7 @@ mod tests {
             in_pool(threads, || {
                 run(|team| {
                     let ours = team.dot(&x, &x);
-                    assert_eq!(ours.to_bits(), crate::math::dot(&x, &x).to_bits());
+                    assert_eq!(ours.to_bits(), crate::reduce::dot(&x, &x).to_bits());
                     ours.to_bits()
                 })
             })
@@ -521,14 +564,14 @@ mod tests {
                             *y = 3.0 * x[i] - 0.1;
                             [x[i] * *y, *y * *y]
                         });
-                        assert_eq!(xy.to_bits(), crate::math::dot(&x, &y).to_bits());
-                        assert_eq!(yy.to_bits(), crate::math::dot(&y, &y).to_bits());
+                        assert_eq!(xy.to_bits(), crate::reduce::dot(&x, &y).to_bits());
+                        assert_eq!(yy.to_bits(), crate::reduce::dot(&y, &y).to_bits());
                         let [zz] = team.rows2_sum(&mut y, &mut z, |i, y, z| {
                             *y += 1.0;
                             *z = x[i] * *y;
                             [*z * *z]
                         });
-                        assert_eq!(zz.to_bits(), crate::math::dot(&z, &z).to_bits());
+                        assert_eq!(zz.to_bits(), crate::reduce::dot(&z, &z).to_bits());
                         assert!(y.iter().zip(&x).all(|(y, x)| *y == 3.0 * x - 0.1 + 1.0));
                     });
                 });
@@ -555,6 +598,21 @@ mod tests {
             run(|team| {
                 let mut v = vec![0u8; 8 * MIN_ROW_CHUNK];
                 team.rows(&mut v, |i, _| assert!(i != 3 * MIN_ROW_CHUNK, "row {i}"));
+            })
+        });
+    }
+
+    #[test]
+    fn a_chunk_may_run_a_team_of_its_own() {
+        // The inner team is a separate crew (its own phase counter): it cannot disturb the
+        // outer phase, and its helpers find no free thread, so its leader works alone.
+        in_pool(2, || {
+            run(|team| {
+                let mut v = vec![0.0f64; 4 * MIN_ROW_CHUNK];
+                team.rows(&mut v, |i, x| {
+                    *x = run(|inner| inner.sum(4, |c| (i + c) as f64))
+                });
+                assert!(v.iter().enumerate().all(|(i, x)| *x == (4 * i + 6) as f64));
             })
         });
     }

@@ -12,8 +12,8 @@
 //! about 20 neighbours, and the rows near a block's edge see old values (see [`BLOCKS`]).
 //! Repeated entries of a row add up, so the assembly's matrix is smoothed as it is.
 
-use crate::math::{no_data, par_rows_mut};
-use crate::pressure::csr::{sparse_dot, Csr};
+use crate::csr::{sparse_dot, Csr};
+use crate::reduce::{no_data, par_rows_mut};
 use crate::team::Team;
 
 /// Blocks per level of the hybrid sweep. More blocks let more threads work and cost iterations:
@@ -280,7 +280,7 @@ pub fn presmooth(team: &Team, system: &System<'_>, x: &mut [f64], res: &mut [f64
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::pressure::csr::tests::to_dense;
+    use crate::csr::tests::to_dense;
 
     /// One [`sweep`] of `x` on a team of its own.
     fn sweep_once(system: &System<'_>, x: &mut [f64], dir: Sweep) {
@@ -462,7 +462,7 @@ mod tests {
             .map(|i| ((i * 7919) % 1000) as f64 / 1000.0)
             .collect();
         let run = |threads: usize| {
-            crate::math::testing::in_pool(threads, || {
+            crate::testing::in_pool(threads, || {
                 let mut x = vec![0.0; n];
                 sweep_once(&sys(&a, &blocks, &inv, &b), &mut x, Sweep::Forward);
                 sweep_once(&sys(&a, &blocks, &inv, &b), &mut x, Sweep::Backward);
@@ -517,7 +517,7 @@ mod tests {
             .map(|i| ((i * 7919) % 1000) as f64 / 500.0 - 1.0)
             .collect();
         let system = sys(&a, &blocks, &inv, &b);
-        let on = |threads| crate::math::testing::in_pool(threads, || presmoothed(&system));
+        let on = |threads| crate::testing::in_pool(threads, || presmoothed(&system));
         let (x, res) = on(2);
         let (x_ref, res_ref) = sweep_then_residual(&system);
         assert_eq!(x, x_ref, "the sweep from zero");

@@ -1,4 +1,5 @@
-//! Compressed-sparse-row storage of the pressure Poisson matrix, and its parallel product.
+//! Compressed-sparse-row storage of a sparse matrix (the pressure Poisson matrix of isph), and
+//! its parallel product.
 //!
 //! Row `i` of the matrix holds the entries `col[k]`, `val[k]` for
 //! `k ∈ row_ptr[i] .. row_ptr[i + 1]`; `row_ptr` has `n_rows + 1` entries and starts with `0`
@@ -12,6 +13,7 @@
 //! few steps the three vectors have reached their working capacity and nothing reallocates.
 
 use crate::team::{self, Team};
+use crate::LinOp;
 
 /// Partial sums of [`sparse_dot`].
 const LANES: usize = 4;
@@ -66,10 +68,9 @@ impl Default for Csr {
 impl Csr {
     /// An empty matrix: zero rows, zero entries (`row_ptr` empty).
     ///
-    /// It allocates nothing, so that a default [`Csr`] (inside a default
-    /// [`super::assemble::Assembly`]) costs nothing: `Simulation::step` swaps its assembly out
-    /// with `std::mem::take` every step, and `row_ptr: vec![0]` here was the one heap allocation
-    /// left in a warmed-up step (tests/no_alloc.rs).
+    /// It allocates nothing, so that a default [`Csr`] costs nothing: isph's step swaps its
+    /// assembly (which holds one) out with `std::mem::take` every step, and `row_ptr: vec![0]`
+    /// here was the one heap allocation left in a warmed-up step (isph's tests/no_alloc.rs).
     pub const fn new() -> Self {
         Self {
             row_ptr: Vec::new(),
@@ -133,7 +134,7 @@ impl Csr {
         sparse_dot(cols, vals, |j, a| a * x[j as usize])
     }
 
-    /// Matrix–vector product `y = A x` on the calling thread's [`Team`].
+    /// Matrix–vector product `y = A x` on the calling thread's team.
     ///
     /// Parallel over the rows of `y`; every `y_i` is written by the one chunk that owns it and is
     /// summed in `sparse_dot`'s order, so the result is bit-identical at any thread count.
@@ -141,7 +142,7 @@ impl Csr {
     ///
     /// # Panics
     /// If `y.len() != n_rows()`, or a column index is out of range of `x`.
-    pub fn mul_vec_in(&self, team: &Team, x: &[f64], y: &mut [f64]) {
+    pub(crate) fn mul_vec_in(&self, team: &Team<'_>, x: &[f64], y: &mut [f64]) {
         assert_eq!(
             y.len(),
             self.n_rows(),
@@ -162,7 +163,7 @@ impl Csr {
     ///
     /// # Panics
     /// If `b.len()` or `r.len()` differs from `n_rows()`, or a column index is out of range of `x`.
-    pub fn residual_in(&self, team: &Team, b: &[f64], x: &[f64], r: &mut [f64]) {
+    pub(crate) fn residual_in(&self, team: &Team<'_>, b: &[f64], x: &[f64], r: &mut [f64]) {
         assert_eq!(
             r.len(),
             self.n_rows(),
@@ -180,19 +181,16 @@ impl Csr {
     pub fn residual(&self, b: &[f64], x: &[f64], r: &mut [f64]) {
         team::run(|t| self.residual_in(t, b, x, r));
     }
+}
 
-    /// `y ← y + A x`, in one parallel pass (row ownership and summation order as in
-    /// [`Csr::mul_vec_in`], hence equally deterministic). Allocates nothing.
-    ///
-    /// # Panics
-    /// If `y.len() != n_rows()`, or a column index is out of range of `x`.
-    pub fn mul_add_in(&self, team: &Team, x: &[f64], y: &mut [f64]) {
-        assert_eq!(
-            y.len(),
-            self.n_rows(),
-            "Csr::mul_add_vec: y has the wrong length"
-        );
-        team.rows(y, |i, yi| *yi += self.row_dot(i, x));
+impl LinOp for Csr {
+    fn n_rows(&self) -> usize {
+        Csr::n_rows(self)
+    }
+
+    #[inline]
+    fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
+        Csr::row_dot(self, i, x)
     }
 }
 
@@ -200,7 +198,7 @@ impl Csr {
 pub(crate) mod tests {
     use super::*;
 
-    use crate::math::testing::Lcg;
+    use crate::testing::Lcg;
 
     /// Random `n × n` sparse matrix with 0..=max_per_row entries per row (so some rows are empty),
     /// unsorted columns and occasional repeated columns.
@@ -312,7 +310,7 @@ pub(crate) mod tests {
         let a = random_csr(n, 20, &mut rng);
         let x: Vec<f64> = (0..n).map(|_| rng.uniform() - 0.5).collect();
         let run = |threads: usize| {
-            crate::math::testing::in_pool(threads, || {
+            crate::testing::in_pool(threads, || {
                 let mut y = vec![0.0; n];
                 a.mul_vec(&x, &mut y);
                 y.iter().map(|v| v.to_bits()).collect::<Vec<_>>()

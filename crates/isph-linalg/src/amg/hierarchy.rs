@@ -25,8 +25,8 @@ use super::aggregation::{threshold, Aggregation};
 use super::dense::DenseLu;
 use super::galerkin::{galerkin, GalerkinScratch, Transpose};
 use super::smoother::{correct_and_postsmooth, presmooth, sweep, Blocks, Sweep, System};
-use crate::math::dot;
-use crate::pressure::csr::Csr;
+use crate::csr::Csr;
+use crate::reduce::dot;
 use crate::team::Team;
 use rayon::prelude::*;
 
