@@ -158,28 +158,14 @@ impl Csr {
         team::run(|t| self.mul_vec_in(t, x, y));
     }
 
-    /// Residual `r = b − A x`, in one parallel pass (same row ownership and summation order as
-    /// [`Csr::mul_vec_in`], hence equally deterministic). Allocates nothing.
+    /// Residual `r = b − A x`, in one parallel pass on a team of its own (same row ownership
+    /// and summation order as [`Csr::mul_vec`], hence equally deterministic; the residual of
+    /// the solver, `krylov::residual`). Allocates nothing.
     ///
     /// # Panics
     /// If `b.len()` or `r.len()` differs from `n_rows()`, or a column index is out of range of `x`.
-    pub(crate) fn residual_in(&self, team: &Team<'_>, b: &[f64], x: &[f64], r: &mut [f64]) {
-        assert_eq!(
-            r.len(),
-            self.n_rows(),
-            "Csr::residual: r has the wrong length"
-        );
-        assert_eq!(
-            b.len(),
-            self.n_rows(),
-            "Csr::residual: b has the wrong length"
-        );
-        team.rows(r, |i, ri| *ri = b[i] - self.row_dot(i, x));
-    }
-
-    /// [`Csr::residual_in`] with a team of its own.
     pub fn residual(&self, b: &[f64], x: &[f64], r: &mut [f64]) {
-        team::run(|t| self.residual_in(t, b, x, r));
+        team::run(|t| crate::krylov::residual(t, self, b, x, r));
     }
 }
 

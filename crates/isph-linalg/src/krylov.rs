@@ -207,7 +207,7 @@ fn vanishes(ab: f64, na: f64, nb: f64) -> bool {
 }
 
 /// `r = b − A x`, row by row on `team`.
-fn residual(team: &Team<'_>, a: &impl LinOp, b: &[f64], x: &[f64], r: &mut [f64]) {
+pub(crate) fn residual(team: &Team<'_>, a: &impl LinOp, b: &[f64], x: &[f64], r: &mut [f64]) {
     assert_eq!(r.len(), a.n_rows(), "residual: r has the wrong length");
     assert_eq!(b.len(), a.n_rows(), "residual: b has the wrong length");
     team.rows(r, |i, ri| *ri = b[i] - a.row_dot(i, x));

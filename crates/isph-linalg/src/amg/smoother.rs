@@ -302,7 +302,7 @@ mod tests {
         let (mut x, mut old, mut res) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         crate::team::run(|t| {
             sweep(t, system, &mut x, &mut old, Sweep::Forward);
-            system.a.residual_in(t, system.b, &x, &mut res);
+            crate::krylov::residual(t, system.a, system.b, &x, &mut res);
         });
         (x, res)
     }
