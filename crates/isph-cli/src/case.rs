@@ -348,13 +348,31 @@ pub struct OutputSpec {
     pub vtk: bool,
     /// Include boundary (wall and dummy) particles in the VTK frames. Default true.
     pub vtk_boundary: bool,
+    /// Write a checkpoint every this many simulated seconds \[s\], > 0 (at the first restart
+    /// point after each multiple: at most `method.reorder_interval` steps later). Default:
+    /// none. `isph run --restart OUT` continues from the newest one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub checkpoint_interval: Option<Real>,
+    /// Also write a checkpoint every this many seconds of wall-clock time \[s\], > 0. Default:
+    /// none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub checkpoint_wall_interval: Option<Real>,
+    /// How many checkpoints to keep (older ones are deleted), ≥ 1. Default 2.
+    pub checkpoints_kept: usize,
 }
+
+/// Checkpoints kept by default (the newest and the one before it, should the newest be the
+/// state of a step that already went wrong).
+pub const DEFAULT_CHECKPOINTS_KEPT: usize = 2;
 
 impl Default for OutputSpec {
     fn default() -> Self {
         Self {
             vtk: true,
             vtk_boundary: true,
+            checkpoint_interval: None,
+            checkpoint_wall_interval: None,
+            checkpoints_kept: DEFAULT_CHECKPOINTS_KEPT,
         }
     }
 }

@@ -65,6 +65,18 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
     if let Some(dt) = c.output_interval {
         in_range("output_interval", dt, Real::MIN_POSITIVE, c.end_time)?;
     }
+    if let Some(t) = c.output.checkpoint_interval {
+        positive("output.checkpoint_interval", t)?;
+    }
+    if let Some(t) = c.output.checkpoint_wall_interval {
+        positive("output.checkpoint_wall_interval", t)?;
+    }
+    if c.output.checkpoints_kept == 0 {
+        return Err(fail(
+            "output.checkpoints_kept",
+            "must be at least 1, got 0".into(),
+        ));
+    }
     positive("fluid.density", c.fluid.density)?;
     in_range("fluid.viscosity", c.fluid.viscosity, 0.0, 1.0)?;
     vector("fluid.gravity", &c.fluid.gravity)?;

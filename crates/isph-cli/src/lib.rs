@@ -4,6 +4,8 @@
 pub mod bench;
 pub mod case;
 pub mod check;
+pub mod checkpoint;
+pub mod console;
 pub mod motion_table;
 pub mod output;
 pub mod reference;

@@ -3,9 +3,11 @@
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use isph_cli::case::{self, LoadedCase};
-use isph_cli::run::{run, Progress, RunOptions};
+use isph_cli::run::{run_until, Interrupted, Progress, RunOptions};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
 
 /// isph: hybrid-stabilized incompressible SPH for free-surface water flows.
 ///
@@ -32,6 +34,16 @@ enum Command {
         /// No progress output.
         #[arg(long)]
         quiet: bool,
+        /// Continue a run from a checkpoint: an output folder (its newest checkpoint), a
+        /// checkpoint folder, or a checkpoint file. The outputs continue in the checkpoint's
+        /// output folder; give the same case file (only end_time and the checkpoint settings
+        /// may differ).
+        #[arg(long, value_name = "PATH")]
+        restart: Option<PathBuf>,
+        /// Clear the files of an earlier run in the output folder first (a folder holding one
+        /// is refused otherwise).
+        #[arg(long, conflicts_with = "restart")]
+        overwrite: bool,
     },
     /// Time the steps of a case (default: the peer dam break, cases/dam_break_peer_2d.toml) and
     /// print particle-steps per second, the share of time per stage, PPE iterations per step,
@@ -156,13 +168,39 @@ fn fix_mmap_threshold() {
 #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
 fn fix_mmap_threshold() {}
 
+/// Exit status of a run stopped by SIGINT or SIGTERM (after its checkpoint, or at once on a
+/// second signal): 128 + SIGINT, as shells report a Ctrl-C.
+const EXIT_INTERRUPTED: u8 = 130;
+
+/// A flag that SIGINT and SIGTERM raise; a second signal, once it is raised, ends the process
+/// at once with [`EXIT_INTERRUPTED`] (every output row is whole at any moment, so nothing is
+/// torn).
+fn interrupt_flag() -> Result<Arc<AtomicBool>> {
+    let flag = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register_conditional_shutdown(
+            signal,
+            i32::from(EXIT_INTERRUPTED),
+            Arc::clone(&flag),
+        )
+        .context("cannot install the interrupt handler")?;
+        signal_hook::flag::register(signal, Arc::clone(&flag))
+            .context("cannot install the interrupt handler")?;
+    }
+    Ok(flag)
+}
+
 fn main() -> ExitCode {
     fix_mmap_threshold();
     let cli = Cli::parse();
     match execute(cli) {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.is::<Interrupted>() => {
+            isph_cli::tell!("{e:#}");
+            ExitCode::from(EXIT_INTERRUPTED)
+        }
         Err(e) => {
-            eprintln!("error: {e:#}");
+            isph_cli::tell!("error: {e:#}");
             ExitCode::FAILURE
         }
     }
@@ -191,6 +229,8 @@ fn execute_in_pool(cli: Cli) -> Result<()> {
         case: None,
         out: None,
         quiet: false,
+        restart: None,
+        overwrite: false,
     });
     match command {
         Command::Validate {
@@ -225,32 +265,66 @@ fn execute_in_pool(cli: Cli) -> Result<()> {
                 anyhow::bail!("--steps must be at least 1");
             }
             let report = bench::bench(&loaded, &BenchOptions { steps, warmup: 3 })?;
-            print!("{}", report.table());
-            println!("{}", report.json());
+            isph_cli::say!(raw: "{}", report.table());
+            isph_cli::say!("{}", report.json());
         }
         Command::Check { case } => {
             let loaded = load(Some(&case))?;
-            print!("{}", isph_cli::check::summary(&loaded));
-            println!("ok: {} is valid", case.display());
+            isph_cli::say!(raw: "{}", isph_cli::check::summary(&loaded));
+            isph_cli::say!("ok: {} is valid", case.display());
         }
-        Command::Run { case, out, quiet } => {
+        Command::Run {
+            case,
+            out,
+            quiet,
+            restart,
+            overwrite,
+        } => {
             let loaded = load(case.as_deref())?;
-            let out_dir = out.unwrap_or_else(|| PathBuf::from("out").join(&loaded.name));
+            let restart = restart
+                .map(|p| isph_cli::checkpoint::locate(&p))
+                .transpose()?;
+            // A checkpoint lies in <out>/checkpoints/: its run goes on in <out>.
+            let restart_dir = restart.as_ref().and_then(|p| {
+                let folder = p.parent()?;
+                (folder.file_name()? == isph_cli::checkpoint::FOLDER)
+                    .then(|| folder.parent().map(Path::to_path_buf))
+                    .flatten()
+            });
+            let out_dir = match (out, restart_dir) {
+                (Some(o), Some(r)) if o != r => anyhow::bail!(
+                    "--out {} and --restart: a restart continues in the output folder of its checkpoint, {}",
+                    o.display(),
+                    r.display()
+                ),
+                (Some(o), _) => o,
+                (None, Some(r)) => r,
+                (None, None) if restart.is_some() => anyhow::bail!(
+                    "--restart: the checkpoint is not in an output folder's {}/ folder; give --out",
+                    isph_cli::checkpoint::FOLDER
+                ),
+                (None, None) => PathBuf::from("out").join(&loaded.name),
+            };
             let options = RunOptions {
-                out_dir: out_dir.clone(),
-                progress: if quiet {
-                    Progress::Quiet
-                } else {
-                    Progress::Auto
-                },
+                restart,
+                overwrite,
+                ..RunOptions::new(
+                    &out_dir,
+                    if quiet {
+                        Progress::Quiet
+                    } else {
+                        Progress::Auto
+                    },
+                )
             };
             if !quiet {
-                eprint!("{}", isph_cli::check::summary(&loaded));
+                isph_cli::tell!(raw: "{}", isph_cli::check::summary(&loaded));
             }
-            let summary = run(&loaded, &options)?;
+            let interrupt = interrupt_flag()?;
+            let summary = run_until(&loaded, &options, Some(&interrupt))?;
             if !quiet {
                 let per_step = summary.wall_seconds / summary.steps.max(1) as f64;
-                println!(
+                isph_cli::say!(
                     "done: {} steps, {} particles ({} fluid), {:.1} s wall time ({:.2} ms/step){}; outputs in {}",
                     summary.steps,
                     summary.n_particles,
@@ -265,7 +339,7 @@ fn execute_in_pool(cli: Cli) -> Result<()> {
                     out_dir.display()
                 );
                 for (body, [fx, fz, moment]) in summary.load_spikes() {
-                    println!(
+                    isph_cli::say!(
                         "loads of {body}: single-sample spikes F_x {fx}, F_z {fz}, M {moment} (samples off the median of 5 by more than 3 local RMS)"
                     );
                 }

@@ -2,6 +2,8 @@
 //! `probes.csv`, `diagnostics.csv`, `case.resolved.toml`, front plots), with progress reporting.
 
 use crate::case::LoadedCase;
+use crate::checkpoint::{self, CheckpointFile, LoopState};
+use crate::output::csv::RowFile;
 use crate::output::plot::{line_chart, Series, Style};
 use crate::output::vtk::{write_vtu, PointArray, PvdCollection};
 use crate::reference;
@@ -10,6 +12,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use isph::math::Real;
 use isph::probes::Probe;
 use isph::simulation::{Simulation, StepReport};
+use std::fmt::Write as _;
 use std::fs::File;
 use std::io::{BufWriter, IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -31,6 +34,23 @@ pub struct RunOptions {
     pub out_dir: PathBuf,
     /// Progress reporting.
     pub progress: Progress,
+    /// Continue from this checkpoint file, in the output folder it belongs to.
+    pub restart: Option<PathBuf>,
+    /// Clear the files of an earlier run in `out_dir` first (without it, a folder that holds
+    /// one is refused).
+    pub overwrite: bool,
+}
+
+impl RunOptions {
+    /// A fresh run into `out_dir`.
+    pub fn new(out_dir: impl Into<PathBuf>, progress: Progress) -> Self {
+        Self {
+            out_dir: out_dir.into(),
+            progress,
+            restart: None,
+            overwrite: false,
+        }
+    }
 }
 
 /// What a finished run measured.
@@ -126,9 +146,9 @@ fn body_values(sim: &Simulation<2>, k: usize) -> [Real; 9] {
 struct Outputs {
     dir: PathBuf,
     pvd: Option<PvdCollection>,
-    probes: BufWriter<File>,
-    diagnostics: BufWriter<File>,
-    bodies: Option<(BufWriter<File>, Vec<usize>)>,
+    probes: RowFile,
+    diagnostics: RowFile,
+    bodies: Option<(RowFile, Vec<usize>)>,
     frame: usize,
     with_boundary: bool,
 }
@@ -139,6 +159,68 @@ fn create(path: &Path) -> Result<BufWriter<File>> {
     })?))
 }
 
+/// The header of `diagnostics.csv` (README, "Outputs").
+const DIAGNOSTICS_HEADER: &str = "time,dt,dt_limit,ppe_iterations,ppe_residual,ppe_converged,kinetic_energy,potential_energy,dissipated_energy,total_energy,viscous_work,pressure_work,shifting_work,collision_work,wall_work,damping_work,removed_energy,max_speed,min_pressure,max_pressure,n_particles,n_free_surface,n_gradient_fallbacks,n_wall_corrections,n_collisions,max_shift,max_divergence,max_density_error,mean_density_error,n_removed,coupling_iterations,coupling_converged";
+
+/// The files an earlier run leaves in its output folder (the ones `--overwrite` clears).
+fn earlier_run_files(dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut found = Vec::new();
+    let entries = match std::fs::read_dir(dir) {
+        Ok(e) => e,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(found),
+        Err(e) => return Err(e).with_context(|| format!("cannot list {}", dir.display())),
+    };
+    for entry in entries {
+        let entry = entry.with_context(|| format!("cannot list {}", dir.display()))?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let ours = matches!(
+            name.as_str(),
+            "case.resolved.toml"
+                | "probes.csv"
+                | "diagnostics.csv"
+                | "bodies.csv"
+                | "particles.pvd"
+                | "failed.vtu"
+                | checkpoint::FOLDER
+        ) || (name.starts_with("particles_") && name.ends_with(".vtu"))
+            || name.ends_with("_martin_moyce.csv")
+            || name.ends_with("_martin_moyce.png")
+            || name.ends_with("_loads.png")
+            || name.ends_with("_motion.png");
+        if ours {
+            found.push(entry.path());
+        }
+    }
+    found.sort();
+    Ok(found)
+}
+
+/// Refuses an output folder that holds an earlier run, or clears that run's files when
+/// `overwrite` is set.
+fn prepare_fresh_folder(dir: &Path, overwrite: bool) -> Result<()> {
+    let earlier = earlier_run_files(dir)?;
+    let holds_run = earlier.iter().any(|p| {
+        p.file_name()
+            .is_some_and(|n| n == "case.resolved.toml" || n == "diagnostics.csv")
+    });
+    if holds_run && !overwrite {
+        anyhow::bail!(
+            "the output folder {} holds an earlier run; give --overwrite to replace it, --restart {} to continue it, or another --out",
+            dir.display(),
+            dir.display()
+        );
+    }
+    for path in earlier {
+        let removed = if path.is_dir() {
+            std::fs::remove_dir_all(&path)
+        } else {
+            std::fs::remove_file(&path)
+        };
+        removed.with_context(|| format!("cannot delete {} of the earlier run", path.display()))?;
+    }
+    Ok(())
+}
+
 impl Outputs {
     fn open(
         loaded: &LoadedCase,
@@ -146,50 +228,82 @@ impl Outputs {
         probe_names: &[String],
         sim: &Simulation<2>,
         summary: &mut RunSummary,
+        resume: Option<&LoopState>,
     ) -> Result<Self> {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("cannot create the output folder {}", dir.display()))?;
         std::fs::write(dir.join("case.resolved.toml"), loaded.case.resolved_toml()).with_context(
             || format!("cannot write {}", dir.join("case.resolved.toml").display()),
         )?;
-        let mut probes = create(&dir.join("probes.csv"))?;
-        write!(probes, "time")?;
+        let lengths = resume.map(|r| r.csv_lengths);
+        let table = |name: &str, header: &str, k: usize| -> Result<RowFile> {
+            let path = dir.join(name);
+            match lengths {
+                None => RowFile::create(&path, header)
+                    .with_context(|| format!("cannot create {}", path.display())),
+                Some(l) => {
+                    let len = l[k].with_context(|| {
+                        format!("the checkpoint has no {name}, the case writes one")
+                    })?;
+                    RowFile::resume(&path, len).with_context(|| {
+                        format!("cannot continue {} from the checkpoint", path.display())
+                    })
+                }
+            }
+        };
+        let mut probe_header = String::from("time");
         for n in probe_names {
-            write!(probes, ",{n}")?;
+            probe_header.push(',');
+            probe_header.push_str(n);
         }
-        writeln!(probes)?;
-        let mut diagnostics = create(&dir.join("diagnostics.csv"))?;
-        writeln!(
-            diagnostics,
-            "time,dt,dt_limit,ppe_iterations,ppe_residual,ppe_converged,kinetic_energy,potential_energy,dissipated_energy,total_energy,viscous_work,pressure_work,shifting_work,collision_work,wall_work,damping_work,removed_energy,max_speed,min_pressure,max_pressure,n_particles,n_free_surface,n_gradient_fallbacks,n_wall_corrections,n_collisions,max_shift,max_divergence,max_density_error,mean_density_error,n_removed,coupling_iterations,coupling_converged"
-        )?;
+        let probes = table("probes.csv", &probe_header, 0)?;
+        let diagnostics = table("diagnostics.csv", DIAGNOSTICS_HEADER, 1)?;
         let reported = reported_bodies(sim);
         let bodies = if reported.is_empty() {
             None
         } else {
-            let mut w = create(&dir.join("bodies.csv"))?;
-            write!(w, "time")?;
+            let mut header = String::from("time");
             for &k in &reported {
                 for f in BODY_FIELDS {
                     let column = format!("{}_{f}", sim.bodies.list[k].name);
-                    write!(w, ",{column}")?;
+                    let _ = write!(header, ",{column}");
                     summary.body_columns.push(column);
                 }
             }
-            writeln!(w)?;
-            Some((w, reported))
+            Some((table("bodies.csv", &header, 2)?, reported))
         };
+        let pvd_path = dir.join("particles.pvd");
+        let pvd = loaded.case.output.vtk.then(|| match resume {
+            Some(r) => PvdCollection::resume(pvd_path, r.pvd_frames.clone()),
+            None => PvdCollection::new(pvd_path),
+        });
+        let frame = resume.map_or(0, |r| r.frame);
+        if resume.is_some() {
+            // Frames after the checkpoint, and the failure of the run that stopped, are the
+            // earlier run's: the restarted one writes its own.
+            for path in earlier_run_files(dir)? {
+                let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+                let stale = name.as_deref().is_some_and(|n| {
+                    n == "failed.vtu"
+                        || n.strip_prefix("particles_")
+                            .and_then(|n| n.strip_suffix(".vtu"))
+                            .and_then(|k| k.parse::<usize>().ok())
+                            .is_some_and(|k| k >= frame)
+                });
+                if stale {
+                    std::fs::remove_file(&path).with_context(|| {
+                        format!("cannot delete {} of the interrupted run", path.display())
+                    })?;
+                }
+            }
+        }
         Ok(Self {
             dir: dir.to_path_buf(),
-            pvd: loaded
-                .case
-                .output
-                .vtk
-                .then(|| PvdCollection::new(dir.join("particles.pvd"))),
+            pvd,
             probes,
             diagnostics,
             bodies,
-            frame: 0,
+            frame,
             with_boundary: loaded.case.output.vtk_boundary,
         })
     }
@@ -201,24 +315,22 @@ impl Outputs {
         summary: &mut RunSummary,
     ) -> Result<()> {
         let values: Vec<Real> = probes.iter().map(|(_, p)| p.sample(sim)).collect();
-        write!(self.probes, "{}", sim.time)?;
+        self.probes.field(sim.time);
         for v in &values {
-            write!(self.probes, ",{v}")?;
+            self.probes.field(v);
         }
-        writeln!(self.probes)?;
-        self.probes.flush()?;
+        self.probes.end_row()?;
         summary.probe_rows.push((sim.time, values));
         if let Some((w, reported)) = &mut self.bodies {
             let mut row = Vec::new();
-            write!(w, "{}", sim.time)?;
+            w.field(sim.time);
             for &k in reported.iter() {
                 for v in body_values(sim, k) {
-                    write!(w, ",{v}")?;
+                    w.field(v);
                     row.push(v);
                 }
             }
-            writeln!(w)?;
-            w.flush()?;
+            w.end_row()?;
             summary.body_rows.push((sim.time, row));
         }
         if self.pvd.is_some() {
@@ -317,8 +429,8 @@ impl Outputs {
             .fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), v| {
                 (a.min(v), b.max(v))
             });
-        writeln!(
-            self.diagnostics,
+        write!(
+            self.diagnostics.buffer(),
             "{},{:e},{:?},{},{:e},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{},{},{},{},{},{:e},{:e},{:e},{:e},{},{},{}",
             sim.time,
             r.dt,
@@ -353,13 +465,17 @@ impl Outputs {
             r.coupling_iterations,
             r.coupling_converged
         )?;
+        self.diagnostics.end_row()?;
         Ok(())
     }
 
-    fn flush(&mut self) -> Result<()> {
-        self.probes.flush()?;
-        self.diagnostics.flush()?;
-        Ok(())
+    /// Bytes of whole rows in `probes.csv`, `diagnostics.csv` and `bodies.csv`.
+    fn csv_lengths(&self) -> [Option<u64>; 3] {
+        [
+            Some(self.probes.len()),
+            Some(self.diagnostics.len()),
+            self.bodies.as_ref().map(|(w, _)| w.len()),
+        ]
     }
 }
 
@@ -408,7 +524,7 @@ impl Reporter {
             } else {
                 0.0
             };
-            eprintln!(
+            crate::tell!(
                 "{:5.1}% {msg}, step {}, elapsed {elapsed:.1} s, ETA {eta:.1} s",
                 100.0 * fraction,
                 sim.steps
@@ -424,15 +540,93 @@ impl Reporter {
     }
 }
 
-/// Runs a checked 2D case to its end time, writing every output under `options.out_dir`.
+/// A run stopped by SIGINT or SIGTERM after writing a checkpoint and its end-of-run products
+/// (`isph` exits with status 130).
+#[derive(Debug, thiserror::Error)]
+#[error("interrupted at t = {time:.6} s after {steps} steps; the outputs so far are in {out}, and `isph run {case} --restart {out}` continues from {checkpoint}")]
+pub struct Interrupted {
+    /// Simulated time reached \[s\].
+    pub time: Real,
+    /// Steps taken.
+    pub steps: usize,
+    /// The output folder.
+    pub out: String,
+    /// The case file, as the restart command names it.
+    pub case: String,
+    /// The checkpoint written.
+    pub checkpoint: String,
+}
+
+/// When checkpoints fall due (`[output]` checkpoint settings).
+struct CheckpointPlan {
+    dir: PathBuf,
+    interval: Option<Real>,
+    wall_interval: Option<Real>,
+    keep: usize,
+    next: Real,
+    last_wall: Instant,
+}
+
+impl CheckpointPlan {
+    fn due(&self, time: Real, tiny: Real) -> bool {
+        time >= self.next - tiny
+            || self
+                .wall_interval
+                .is_some_and(|w| self.last_wall.elapsed().as_secs_f64() >= w)
+    }
+
+    /// Moves the next due time past `time` after a checkpoint was written at `time`.
+    fn written(&mut self, time: Real, tiny: Real) {
+        if let Some(dt) = self.interval {
+            while self.next <= time + tiny {
+                self.next += dt;
+            }
+        }
+        self.last_wall = Instant::now();
+    }
+}
+
+/// Runs a checked 2D case to its end time, writing every output under `options.out_dir`, or
+/// continues it from `options.restart`.
 ///
 /// If a step fails, the outputs written so far are kept, the failing state is written to
-/// `failed.vtu`, and the error says what happened and where the files are.
+/// `failed.vtu`, and the error says what happened and where the files are. If `interrupt` is
+/// raised (SIGINT, SIGTERM), the run steps on to its next restart point (at most
+/// `method.reorder_interval` steps), writes a checkpoint and its end-of-run products, and
+/// returns [`Interrupted`].
 pub fn run(loaded: &LoadedCase, options: &RunOptions) -> Result<RunSummary> {
+    run_until(loaded, options, None)
+}
+
+/// [`run`], stopping cleanly once `interrupt` is set.
+pub fn run_until(
+    loaded: &LoadedCase,
+    options: &RunOptions,
+    interrupt: Option<&std::sync::atomic::AtomicBool>,
+) -> Result<RunSummary> {
     let case = &loaded.case;
     let (mut sim, resolved) = case
         .simulation()
         .map_err(|e| anyhow::anyhow!("{}: {e}", loaded.file.display()))?;
+    let resumed = match &options.restart {
+        Some(path) => {
+            let file = checkpoint::read(path)?;
+            checkpoint::same_run(&file.case, &case.resolved_toml()).map_err(|key| {
+                anyhow::anyhow!(
+                    "{} was written for another case: `{key}` differs from {} (only end_time and the checkpoint settings may change on a restart)",
+                    path.display(),
+                    loaded.file.display()
+                )
+            })?;
+            sim.restore(file.simulation)
+                .with_context(|| format!("cannot continue from {}", path.display()))?;
+            Some(file.run)
+        }
+        None => {
+            prepare_fresh_folder(&options.out_dir, options.overwrite)?;
+            None
+        }
+    };
     let probe_names: Vec<String> = resolved
         .scene
         .probes
@@ -443,27 +637,53 @@ pub fn run(loaded: &LoadedCase, options: &RunOptions) -> Result<RunSummary> {
         steps: 0,
         n_fluid: sim.particles.fluid().len(),
         n_particles: sim.particles.len(),
-        wall_seconds: 0.0,
-        unconverged_steps: 0,
+        wall_seconds: resumed.as_ref().map_or(0.0, |r| r.wall_seconds),
+        unconverged_steps: resumed.as_ref().map_or(0, |r| r.unconverged_steps),
         probe_names: probe_names.clone(),
-        probe_rows: Vec::new(),
+        probe_rows: resumed
+            .as_ref()
+            .map_or_else(Vec::new, |r| r.probe_rows.clone()),
         body_columns: Vec::new(),
-        body_rows: Vec::new(),
+        body_rows: resumed
+            .as_ref()
+            .map_or_else(Vec::new, |r| r.body_rows.clone()),
     };
-    let mut out = Outputs::open(loaded, &options.out_dir, &probe_names, &sim, &mut summary)?;
-    out.frame(&sim, &resolved.scene.probes, &mut summary)?;
+    let mut out = Outputs::open(
+        loaded,
+        &options.out_dir,
+        &probe_names,
+        &sim,
+        &mut summary,
+        resumed.as_ref(),
+    )?;
+    if resumed.is_none() {
+        out.frame(&sim, &resolved.scene.probes, &mut summary)?;
+    }
     let end = case.end_time;
     let interval = resolved.output_interval;
-    let mut next_output = interval;
+    let mut next_output = resumed.as_ref().map_or(interval, |r| r.next_output);
+    let tiny = 1e-9 * interval;
+    let spec = &case.output;
+    let mut plan = CheckpointPlan {
+        dir: options.out_dir.join(checkpoint::FOLDER),
+        interval: spec.checkpoint_interval,
+        wall_interval: spec.checkpoint_wall_interval,
+        keep: spec.checkpoints_kept,
+        next: resumed.as_ref().map_or_else(
+            || spec.checkpoint_interval.unwrap_or(Real::INFINITY),
+            |r| r.next_checkpoint,
+        ),
+        last_wall: Instant::now(),
+    };
     let mut reporter = Reporter::new(options.progress, end);
     let start = Instant::now();
-    let tiny = 1e-9 * interval;
+    let earlier_wall = summary.wall_seconds;
+    let mut stopping = false;
     while sim.time < end - tiny {
         let report = match sim.step() {
             Ok(r) => r,
             Err(e) => {
                 reporter.finish();
-                out.flush()?;
                 let failed = out.write_vtk(&sim, "failed.vtu");
                 let saved = match failed {
                     Ok(()) => "the failing state is in failed.vtu".to_string(),
@@ -481,7 +701,7 @@ pub fn run(loaded: &LoadedCase, options: &RunOptions) -> Result<RunSummary> {
             summary.unconverged_steps += 1;
             if summary.unconverged_steps <= 10 {
                 reporter.finish();
-                eprintln!(
+                crate::tell!(
                     "warning: t = {:.6} s: PPE did not converge ({} iterations, relative residual {:.2e}); going on (solver.on_failure = \"warn\")",
                     sim.time, report.ppe_iterations, report.ppe_residual
                 );
@@ -495,11 +715,60 @@ pub fn run(loaded: &LoadedCase, options: &RunOptions) -> Result<RunSummary> {
             }
         }
         reporter.update(&sim, &report, end);
+        let interrupted = interrupt.is_some_and(|f| f.load(std::sync::atomic::Ordering::Relaxed));
+        if interrupted && !stopping {
+            stopping = true;
+            reporter.finish();
+            crate::tell!(
+                "interrupted at t = {:.6} s: stepping on to the next restart point (at most {} steps) to write a checkpoint; interrupt again to stop at once",
+                sim.time, sim.params.reorder_interval
+            );
+        }
+        if (stopping || plan.due(sim.time, tiny)) && sim.at_restart_point() {
+            summary.wall_seconds = earlier_wall + start.elapsed().as_secs_f64();
+            let loop_state = LoopState {
+                next_output,
+                frame: out.frame,
+                next_checkpoint: {
+                    plan.written(sim.time, tiny);
+                    plan.next
+                },
+                unconverged_steps: summary.unconverged_steps,
+                wall_seconds: summary.wall_seconds,
+                csv_lengths: out.csv_lengths(),
+                pvd_frames: out
+                    .pvd
+                    .as_ref()
+                    .map_or_else(Vec::new, |p| p.frames().to_vec()),
+                probe_rows: summary.probe_rows.clone(),
+                body_rows: summary.body_rows.clone(),
+            };
+            let state = sim.checkpoint().expect("at a restart point");
+            let file = CheckpointFile {
+                isph_version: env!("CARGO_PKG_VERSION").to_string(),
+                case: case.resolved_toml(),
+                run: loop_state,
+                simulation: state,
+            };
+            let written = checkpoint::write(&plan.dir, &file, plan.keep)?;
+            if stopping {
+                summary.steps = sim.steps;
+                write_front_comparisons(loaded, &options.out_dir, &summary)?;
+                write_body_plots(&options.out_dir, &summary)?;
+                return Err(Interrupted {
+                    time: sim.time,
+                    steps: sim.steps,
+                    out: options.out_dir.display().to_string(),
+                    case: loaded.file.display().to_string(),
+                    checkpoint: written.display().to_string(),
+                }
+                .into());
+            }
+        }
     }
     reporter.finish();
-    out.flush()?;
     summary.steps = sim.steps;
-    summary.wall_seconds = start.elapsed().as_secs_f64();
+    summary.wall_seconds = earlier_wall + start.elapsed().as_secs_f64();
     write_front_comparisons(loaded, &options.out_dir, &summary)?;
     write_body_plots(&options.out_dir, &summary)?;
     Ok(summary)

@@ -159,10 +159,7 @@ fn a_run_writes_every_output() {
     loaded.case.end_time = 0.01;
     loaded.case.output_interval = Some(0.005);
     let dir = temp_dir("outputs");
-    let options = isph_cli::run::RunOptions {
-        out_dir: dir.clone(),
-        progress: isph_cli::run::Progress::Quiet,
-    };
+    let options = isph_cli::run::RunOptions::new(&dir, isph_cli::run::Progress::Quiet);
     let summary = isph_cli::run::run(&loaded, &options).unwrap_or_else(|e| panic!("{e:#}"));
     assert!(summary.steps > 0);
     for f in [

@@ -10,8 +10,8 @@
 //! The writers are units-agnostic: values are stored exactly as given (bit-for-bit), so the
 //! files carry whatever unit system the case uses.
 
-use std::fs::{self, File};
-use std::io::{self, BufWriter, Write};
+use super::{write_atomically, Durability};
+use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
 /// One named per-particle array, stored in the `.vtu` point data.
@@ -145,7 +145,7 @@ pub fn write_vtu(path: &Path, points: &[[f64; 3]], arrays: &[PointArray<'_>]) ->
     } else {
         "BigEndian"
     };
-    write_atomically(path, |w| {
+    write_atomically(path, Durability::Rename, |w| {
         write!(
             w,
             "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" \
@@ -197,6 +197,17 @@ impl PvdCollection {
         }
     }
 
+    /// A collection that already lists `frames` (time, file name), as a restarted run takes
+    /// it over; nothing is written until the next [`PvdCollection::push`].
+    pub fn resume(path: PathBuf, frames: Vec<(f64, String)>) -> Self {
+        Self { path, frames }
+    }
+
+    /// The frames listed so far: time \[s\] and file name.
+    pub fn frames(&self) -> &[(f64, String)] {
+        &self.frames
+    }
+
     /// Appends a frame at `time` and rewrites the `.pvd`. `file_name` is stored as given and
     /// must be relative to the `.pvd`'s folder (e.g. `"frame_000042.vtu"`). Fails with
     /// `InvalidInput` (adding nothing) if `time` is not finite; on a write error the frame stays
@@ -207,7 +218,7 @@ impl PvdCollection {
             return Err(io::Error::new(io::ErrorKind::InvalidInput, msg));
         }
         self.frames.push((time, file_name.to_owned()));
-        write_atomically(&self.path, |w| {
+        write_atomically(&self.path, Durability::Rename, |w| {
             writeln!(w, "<?xml version=\"1.0\"?>")?;
             writeln!(
                 w,
@@ -225,28 +236,6 @@ impl PvdCollection {
     }
 }
 
-/// Writes through a buffered temp file `<path>.tmp`, then renames it over `path`; on error
-/// the temp file is removed.
-fn write_atomically(
-    path: &Path,
-    body: impl FnOnce(&mut BufWriter<File>) -> io::Result<()>,
-) -> io::Result<()> {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = PathBuf::from(tmp);
-    let result = File::create(&tmp).and_then(|file| {
-        let mut w = BufWriter::with_capacity(1 << 20, file);
-        body(&mut w)?;
-        w.flush()?;
-        drop(w);
-        fs::rename(&tmp, path)
-    });
-    if result.is_err() {
-        let _ = fs::remove_file(&tmp);
-    }
-    result
-}
-
 /// Escapes a string for use inside a double-quoted XML attribute.
 fn escape(s: &str) -> String {
     s.replace('&', "&amp;")
@@ -258,6 +247,7 @@ fn escape(s: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::fs;
 
     /// A fresh, empty folder under the system temp dir.
     fn scratch_dir(tag: &str) -> PathBuf {

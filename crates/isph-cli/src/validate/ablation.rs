@@ -211,7 +211,7 @@ fn run_configs(
         loaded.case.method = c.method.clone();
         loaded.case.output.vtk = false;
         let dir = out.join(id.name()).join(&c.slug);
-        eprintln!("ablation: {} / {} ...", id.name(), c.label);
+        crate::tell!("ablation: {} / {} ...", id.name(), c.label);
         let record = execute(&loaded, &dir);
         let cells = match id {
             CaseId::Buchner2002 => buchner_row(&loaded, &record)?,
@@ -360,7 +360,7 @@ pub fn ablation(ids: &[CaseId], quick: bool, out: &Path, doc: &Path) -> Result<(
                 ("α sweep (hybrid preset)", sweep),
             ],
         );
-        print!("{text}");
+        crate::say!(raw: "{text}");
         body += &text;
         body.push('\n');
     }
@@ -392,7 +392,7 @@ pub fn ablation(ids: &[CaseId], quick: bool, out: &Path, doc: &Path) -> Result<(
             .with_context(|| format!("cannot create {}", parent.display()))?;
     }
     std::fs::write(doc, text).with_context(|| format!("cannot write {}", doc.display()))?;
-    println!("ablation written to {}", doc.display());
+    crate::say!("ablation written to {}", doc.display());
     Ok(())
 }
 

@@ -206,9 +206,10 @@ fn read_or_empty(path: &Path) -> Table {
 /// that stops with an error is returned with `failure` set (its outputs up to the failure are
 /// kept and read), so that the other cases can still run.
 pub fn execute(loaded: &LoadedCase, dir: &Path) -> RunRecord {
+    // A validation report is made again from scratch each time: the earlier run goes.
     let options = RunOptions {
-        out_dir: dir.to_path_buf(),
-        progress: Progress::Quiet,
+        overwrite: true,
+        ..RunOptions::new(dir, Progress::Quiet)
     };
     let start = Instant::now();
     let result = run(loaded, &options);

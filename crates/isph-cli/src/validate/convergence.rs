@@ -126,7 +126,7 @@ fn run_one(
         "{}_dx{spacing}_cfl{cfl}",
         format!("{preset:?}").to_lowercase()
     ));
-    eprintln!("convergence: {} / {label} ...", id.name());
+    crate::tell!("convergence: {} / {label} ...", id.name());
     let record: RunRecord = execute(&loaded, &dir);
     let scales = Scales::of(&loaded.case);
     Ok(Run {
@@ -289,7 +289,7 @@ pub fn convergence(quick: bool, out: &Path, doc: &Path) -> Result<()> {
         if quick { " (quick resolutions)" } else { "" },
     );
     std::fs::write(doc, text)?;
-    eprintln!("convergence tables written to {}", doc.display());
+    crate::tell!("convergence tables written to {}", doc.display());
     Ok(())
 }
 

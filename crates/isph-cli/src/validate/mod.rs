@@ -375,22 +375,23 @@ pub fn validate(ids: &[CaseId], options: &Options) -> Result<Vec<CaseReport>> {
         let dir = options.out.join(id.name());
         std::fs::create_dir_all(&dir)
             .with_context(|| format!("cannot create {}", dir.display()))?;
-        eprintln!("validate: running {} ...", id.name());
+        crate::tell!("validate: running {} ...", id.name());
         let report = suite::run_case(id, options.quick, &dir)?;
         write_metrics_csv(&dir, &report.rows)?;
-        eprintln!(
+        crate::tell!(
             "validate: {} done in {:.1} s",
-            report.name, report.wall_seconds
+            report.name,
+            report.wall_seconds
         );
         reports.push(report);
     }
-    print!("{}", text_table(&HEADER, &metric_cells(&reports)));
-    println!();
-    print!("{}", text_table(&WALL_HEADER, &wall_cells(&reports)));
+    crate::say!(raw: "{}", text_table(&HEADER, &metric_cells(&reports)));
+    crate::say!();
+    crate::say!(raw: "{}", text_table(&WALL_HEADER, &wall_cells(&reports)));
     let path = options.out.join("summary.md");
     std::fs::write(&path, summary_markdown(&reports, options))
         .with_context(|| format!("cannot write {}", path.display()))?;
-    println!("summary written to {}", path.display());
+    crate::say!("summary written to {}", path.display());
     Ok(reports)
 }
 

@@ -340,7 +340,7 @@ pub fn wavemaker_biesel(quick: bool, dir: &Path) -> Result<CaseReport> {
     for run in &runs {
         let loaded = run.load()?;
         let label = run.label();
-        eprintln!(
+        crate::tell!(
             "validate: {label}: T = {:.4} s, L = {:.4} m, tank {:.3} m, t_end = {:.3} s ...",
             run.period(),
             run.wavelength(),
@@ -414,7 +414,7 @@ pub fn wavemaker_biesel(quick: bool, dir: &Path) -> Result<CaseReport> {
     } else {
         "Sweep (full)"
     };
-    println!(
+    crate::say!(
         "\nwavemaker_biesel: {title}\n{}",
         text_table(&header, &table)
     );

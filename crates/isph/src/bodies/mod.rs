@@ -156,7 +156,7 @@ impl<const D: usize> std::fmt::Debug for Motion<D> {
 pub const FD_STEP: Real = 1e-4;
 
 /// Kinematic state of a rigid body.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RigidState<const D: usize> {
     /// Translation `X` \[m\].
     pub offset: Vector<D>,
@@ -186,7 +186,7 @@ impl<const D: usize> Default for RigidState<D> {
 }
 
 /// Fluid load on a body: pressure force and moment about its current reference point.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Load<const D: usize> {
     /// Force on the body \[N\] (per metre of width in 2D).
     pub force: Vector<D>,
@@ -286,7 +286,7 @@ impl Default for Coupling {
 
 /// Aitken's Δ² relaxation of the fixed-point iteration on the body acceleration
 /// (Küttler & Wall 2008, *Comput. Mech.* 43:61–72).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 struct Aitken {
     omega: Real,
     last: Option<[Real; 3]>,
@@ -299,6 +299,19 @@ impl Default for Aitken {
             last: None,
         }
     }
+}
+
+/// What a restart needs of one body beyond its scene (shape, motion, mass): its states at
+/// `t^n` and `t^{n+1}`, its last load, whether it is held, and its coupling relaxation factor
+/// (carried from step to step). Opaque: taken by [`Bodies::dynamic_states`], put back by
+/// [`Bodies::restore_dynamic_states`].
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BodyState<const D: usize> {
+    state: RigidState<D>,
+    next: RigidState<D>,
+    load: Load<D>,
+    held: bool,
+    aitken: Aitken,
 }
 
 /// All rigid bodies of a simulation and the rest positions of their particles.
@@ -399,6 +412,40 @@ impl<const D: usize> Bodies<D> {
             body.next = body.state;
         }
         bodies
+    }
+
+    /// Each body's dynamic state, in list order (for a checkpoint).
+    pub fn dynamic_states(&self) -> Vec<BodyState<D>> {
+        self.list
+            .iter()
+            .map(|b| BodyState {
+                state: b.state,
+                next: b.next,
+                load: b.load,
+                held: b.held,
+                aitken: b.aitken,
+            })
+            .collect()
+    }
+
+    /// Puts back the dynamic states taken by [`Bodies::dynamic_states`] from a simulation of
+    /// the same scene. Errors (and changes nothing) when the number of bodies differs.
+    pub fn restore_dynamic_states(&mut self, states: &[BodyState<D>]) -> Result<(), String> {
+        if states.len() != self.list.len() {
+            return Err(format!(
+                "{} bodies saved, the case has {}",
+                states.len(),
+                self.list.len()
+            ));
+        }
+        for (b, s) in self.list.iter_mut().zip(states) {
+            b.state = s.state;
+            b.next = s.next;
+            b.load = s.load;
+            b.held = s.held;
+            b.aitken = s.aitken;
+        }
+        Ok(())
     }
 
     /// Whether any body floats.

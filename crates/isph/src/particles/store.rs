@@ -31,7 +31,7 @@ impl ParticleKind {
 pub const NO_PARTNER: u32 = u32::MAX;
 
 /// Struct-of-arrays particle store in `D` dimensions.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Particles<const D: usize> {
     /// Particle mass `m = ρ0 Δx^D` [kg m^(3−D)], equal for every kind.
     pub mass: Real,

@@ -16,7 +16,7 @@ use crate::math::Real;
 
 /// Energy changes of the fluid summed over the steps since the start [J, per metre of width in
 /// 2D]. A positive value is energy given to the fluid.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EnergyLedger {
     /// Work of the viscous term (laminar and eddy viscosity), `Σ m Δt a_ν · ū`; ≤ 0 when it
     /// dissipates.

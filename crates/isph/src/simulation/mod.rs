@@ -1,5 +1,6 @@
 //! The simulation state and one projection step (Shao & Lo 2003; docs/theory.md §7).
 
+mod checkpoint;
 pub mod energy;
 mod method;
 mod params;
@@ -15,6 +16,7 @@ use crate::particles::Particles;
 use crate::simulation::energy::EnergyLedger;
 use crate::simulation::timing::{Stage, StageTimes};
 use crate::sph::kernel::Kernel;
+pub use checkpoint::{Checkpoint, RestoreError};
 pub use method::{Method, OperatorDensity, Stabilization, DEFAULT_MOMENT_GUARD};
 pub use params::{FailurePolicy, Params, DEFAULT_REORDER_INTERVAL};
 pub use report::{StepError, StepReport, BLOW_UP_SPEED_RATIO};
@@ -52,6 +54,9 @@ pub struct Simulation<const D: usize> {
     /// Largest `|g + ν∇²u|` of the last prediction (S2) [m s⁻²], the force limit of the next
     /// step's Δt (S0); `|g|` before the first step.
     force_bound: Real,
+    /// The cell order of the fluid the next re-sort applies, when restored from a checkpoint
+    /// (the grid it would otherwise be read from belongs to a step before the restart).
+    restored_order: Option<Vec<u32>>,
     scratch: Scratch<D>,
     stage_times: StageTimes,
 }
@@ -71,6 +76,7 @@ impl<const D: usize> Simulation<D> {
             time: 0.0,
             steps: 0,
             energy: EnergyLedger::default(),
+            restored_order: None,
             scratch: Scratch::default(),
             stage_times: StageTimes::default(),
         };

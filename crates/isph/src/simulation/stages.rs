@@ -109,8 +109,13 @@ impl<const D: usize> Simulation<D> {
         if every == 0 || self.steps == 0 || self.steps % every != 0 {
             return;
         }
-        let fluid = self.particles.fluid();
-        self.neighbors.cell_order(fluid, &mut self.scratch.order);
+        match self.restored_order.take() {
+            Some(order) => self.scratch.order = order,
+            None => {
+                let fluid = self.particles.fluid();
+                self.neighbors.cell_order(fluid, &mut self.scratch.order);
+            }
+        }
         self.particles
             .reorder_fluid(&self.scratch.order, &mut self.scratch.reorder);
         self.scratch.solver.invalidate_preconditioner();
