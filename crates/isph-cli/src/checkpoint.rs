@@ -174,21 +174,18 @@ pub fn read(path: &Path) -> Result<CheckpointFile> {
     Ok(file)
 }
 
-/// Whether a checkpoint's case and the case of a restart describe the same run: equal resolved
-/// cases except for `end_time` (a restart may run on further) and the checkpoint settings.
-/// Returns the first differing key otherwise.
+/// The parts of a case a restart may change: how long it runs, what it writes, and the time
+/// step and solver settings (to step past a failure more carefully). With any of them changed
+/// the restarted run is no longer the uninterrupted one, but it is the same flow.
+pub const CHANGEABLE: [&str; 5] = ["end_time", "output_interval", "output", "time", "solver"];
+
+/// Whether a checkpoint's case and the case of a restart describe the same flow: equal resolved
+/// cases except for the [`CHANGEABLE`] keys. Returns the first differing key otherwise.
 pub fn same_run(saved: &str, now: &str) -> std::result::Result<(), String> {
     let strip = |text: &str| -> std::result::Result<toml::Table, String> {
         let mut t: toml::Table = text.parse().map_err(|e| format!("{e}"))?;
-        t.remove("end_time");
-        if let Some(toml::Value::Table(out)) = t.get_mut("output") {
-            for key in [
-                "checkpoint_interval",
-                "checkpoint_wall_interval",
-                "checkpoints_kept",
-            ] {
-                out.remove(key);
-            }
+        for key in CHANGEABLE {
+            t.remove(key);
         }
         Ok(t)
     };

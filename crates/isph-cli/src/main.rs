@@ -36,8 +36,8 @@ enum Command {
         quiet: bool,
         /// Continue a run from a checkpoint: an output folder (its newest checkpoint), a
         /// checkpoint folder, or a checkpoint file. The outputs continue in the checkpoint's
-        /// output folder; give the same case file (only end_time and the checkpoint settings
-        /// may differ).
+        /// output folder; give the same case file (only end_time, output_interval, [output],
+        /// [time] and [solver] may differ).
         #[arg(long, value_name = "PATH")]
         restart: Option<PathBuf>,
         /// Clear the files of an earlier run in the output folder first (a folder holding one

@@ -335,7 +335,7 @@ impl Outputs {
         }
         if self.pvd.is_some() {
             let name = format!("particles_{:05}.vtu", self.frame);
-            self.write_vtk(sim, &name)?;
+            self.write_vtk(sim, &name, None)?;
             if let Some(pvd) = &mut self.pvd {
                 pvd.push(sim.time, &name).with_context(|| {
                     format!("cannot update {}", self.dir.join("particles.pvd").display())
@@ -346,7 +346,9 @@ impl Outputs {
         Ok(())
     }
 
-    fn write_vtk(&self, sim: &Simulation<2>, name: &str) -> Result<()> {
+    /// Writes a frame of the current state as `name`; `flagged` particles (store indices) get
+    /// `suspect = 1` in an extra point array (`failed.vtu`).
+    fn write_vtk(&self, sim: &Simulation<2>, name: &str, flagged: Option<&[usize]>) -> Result<()> {
         let p = &sim.particles;
         let range = if self.with_boundary {
             0..p.len()
@@ -376,46 +378,52 @@ impl Outputs {
                 }
             })
             .collect();
-        let id: Vec<u64> = p.id[range].to_vec();
+        let id: Vec<u64> = p.id[range.clone()].to_vec();
+        let suspect: Vec<u8> = flagged.map_or_else(Vec::new, |f| {
+            range.map(|i| u8::from(f.contains(&i))).collect()
+        });
         let path = self.dir.join(name);
-        write_vtu(
-            &path,
-            &points,
-            &[
-                PointArray::F64 {
-                    name: "velocity",
-                    components: 3,
-                    data: &velocity,
-                },
-                PointArray::F64 {
-                    name: "pressure",
-                    components: 1,
-                    data: &pressure,
-                },
-                PointArray::F64 {
-                    name: "density",
-                    components: 1,
-                    data: &density,
-                },
-                PointArray::I32 {
-                    name: "kind",
-                    data: &kind,
-                },
-                PointArray::I32 {
-                    name: "body",
-                    data: &body,
-                },
-                PointArray::U8 {
-                    name: "free_surface",
-                    data: &surface,
-                },
-                PointArray::U64 {
-                    name: "id",
-                    data: &id,
-                },
-            ],
-        )
-        .with_context(|| format!("cannot write {}", path.display()))
+        let mut arrays = vec![
+            PointArray::F64 {
+                name: "velocity",
+                components: 3,
+                data: &velocity,
+            },
+            PointArray::F64 {
+                name: "pressure",
+                components: 1,
+                data: &pressure,
+            },
+            PointArray::F64 {
+                name: "density",
+                components: 1,
+                data: &density,
+            },
+            PointArray::I32 {
+                name: "kind",
+                data: &kind,
+            },
+            PointArray::I32 {
+                name: "body",
+                data: &body,
+            },
+            PointArray::U8 {
+                name: "free_surface",
+                data: &surface,
+            },
+            PointArray::U64 {
+                name: "id",
+                data: &id,
+            },
+        ];
+        if flagged.is_some() {
+            arrays.push(PointArray::U8 {
+                name: "suspect",
+                data: &suspect,
+            });
+        }
+        write_vtu(&path, &points, &arrays)
+            .with_context(|| format!("cannot write {}", path.display()))
     }
 
     fn diagnostics(&mut self, sim: &Simulation<2>, r: &StepReport) -> Result<()> {
@@ -540,6 +548,75 @@ impl Reporter {
     }
 }
 
+/// Particles named in a failure's message (and flagged in `failed.vtu`).
+const SUSPECTS_NAMED: usize = 5;
+
+/// The message of a failed step: what happened, at which step and time, the particles it
+/// points at, the likely causes and settings, and what was kept. Writes `failed.vtu` (the
+/// state at the failure, the named particles flagged `suspect = 1`).
+fn explain_failure(
+    sim: &Simulation<2>,
+    e: &isph::simulation::StepError,
+    out: &Outputs,
+    checkpoints: &Path,
+    loaded: &LoadedCase,
+    summary: &RunSummary,
+    options: &RunOptions,
+) -> String {
+    let suspects = sim.suspects(e, SUSPECTS_NAMED);
+    let mut text = format!(
+        "the run stopped in step {}: {e}\nparticles involved:",
+        sim.steps + 1
+    );
+    for s in &suspects {
+        let body = s.nearest_body.map_or(String::new(), |(b, d)| {
+            format!(", {:.3} m from {}", d, sim.bodies.list[b].name)
+        });
+        let _ = write!(
+            text,
+            "\n  id {} ({:?}, {}): at ({:.4}, {:.4}) m, velocity ({:.3}, {:.3}) m/s, pressure {:.1} Pa{body}",
+            s.id,
+            s.kind,
+            s.reason,
+            s.position[0],
+            s.position[1],
+            s.velocity[0],
+            s.velocity[1],
+            s.pressure
+        );
+    }
+    let _ = write!(text, "\nlikely causes: {}", e.likely_causes());
+    let flagged: Vec<usize> = suspects.iter().map(|s| s.index).collect();
+    let saved = match out.write_vtk(sim, "failed.vtu", Some(&flagged)) {
+        Ok(()) => {
+            "the state at the failure is in failed.vtu (the particles above have suspect = 1)"
+                .to_string()
+        }
+        Err(w) => format!("the state at the failure could not be written ({w:#})"),
+    };
+    let _ = write!(
+        text,
+        "\noutputs up to t = {:.6} s are kept in {}; {saved}",
+        summary.probe_rows.last().map_or(0.0, |r| r.0),
+        options.out_dir.display()
+    );
+    match checkpoint::list(checkpoints).ok().and_then(|mut l| l.pop()) {
+        Some((step, path)) => {
+            let _ = write!(
+                text,
+                "\nthe newest checkpoint is {} (step {step}): `isph run {} --restart {}` continues from it; [time], [solver] and [output] settings may be changed for it",
+                path.display(),
+                loaded.file.display(),
+                options.out_dir.display()
+            );
+        }
+        None => text.push_str(
+            "\nno checkpoint was written (set output.checkpoint_interval to be able to restart before a failure)",
+        ),
+    }
+    text
+}
+
 /// A run stopped by SIGINT or SIGTERM after writing a checkpoint and its end-of-run products
 /// (`isph` exits with status 130).
 #[derive(Debug, thiserror::Error)]
@@ -613,7 +690,7 @@ pub fn run_until(
             let file = checkpoint::read(path)?;
             checkpoint::same_run(&file.case, &case.resolved_toml()).map_err(|key| {
                 anyhow::anyhow!(
-                    "{} was written for another case: `{key}` differs from {} (only end_time and the checkpoint settings may change on a restart)",
+                    "{} was written for another case: `{key}` differs from {} (only end_time, output_interval, [output], [time] and [solver] may change on a restart)",
                     path.display(),
                     loaded.file.display()
                 )
@@ -684,16 +761,9 @@ pub fn run_until(
             Ok(r) => r,
             Err(e) => {
                 reporter.finish();
-                let failed = out.write_vtk(&sim, "failed.vtu");
-                let saved = match failed {
-                    Ok(()) => "the failing state is in failed.vtu".to_string(),
-                    Err(w) => format!("the failing state could not be written ({w})"),
-                };
                 anyhow::bail!(
-                    "the run stopped after {} steps: {e}\noutputs up to t = {:.6} s are kept in {}; {saved}",
-                    sim.steps,
-                    summary.probe_rows.last().map_or(0.0, |r| r.0),
-                    options.out_dir.display()
+                    "{}",
+                    explain_failure(&sim, &e, &out, &plan.dir, loaded, &summary, options)
                 );
             }
         };

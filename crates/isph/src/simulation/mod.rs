@@ -1,6 +1,7 @@
 //! The simulation state and one projection step (Shao & Lo 2003; docs/theory.md §7).
 
 mod checkpoint;
+mod diagnosis;
 pub mod energy;
 mod method;
 mod params;
@@ -17,6 +18,7 @@ use crate::simulation::energy::EnergyLedger;
 use crate::simulation::timing::{Stage, StageTimes};
 use crate::sph::kernel::Kernel;
 pub use checkpoint::{Checkpoint, RestoreError};
+pub use diagnosis::Suspect;
 pub use method::{Method, OperatorDensity, Stabilization, DEFAULT_MOMENT_GUARD};
 pub use params::{FailurePolicy, Params, DEFAULT_REORDER_INTERVAL};
 pub use report::{StepError, StepReport, BLOW_UP_SPEED_RATIO};
