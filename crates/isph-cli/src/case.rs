@@ -514,12 +514,44 @@ pub struct LoadedCase {
 /// The embedded default case: the Martin & Moyce (1952) dam break (`cases/dam_break_2d.toml`).
 pub const DEFAULT_CASE: &str = include_str!("../../../cases/dam_break_2d.toml");
 
-/// Reads and checks a case file.
+/// Largest case file read \[bytes\]: the shipped cases are under 4 kB.
+pub const MAX_CASE_BYTES: u64 = 1 << 20;
+
+/// Reads and checks a case file (a regular file of at most [`MAX_CASE_BYTES`]).
 pub fn load(path: &Path) -> Result<LoadedCase, CaseError> {
-    let text = std::fs::read_to_string(path).map_err(|cause| CaseError::Io {
+    let io = |cause: std::io::Error| CaseError::Io {
         file: path.to_path_buf(),
         cause,
-    })?;
+    };
+    let meta = std::fs::metadata(path).map_err(io)?;
+    if !meta.is_file() {
+        return Err(io(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a regular file (a case file is a TOML text file; this is a folder, a device or a pipe)",
+        )));
+    }
+    if meta.len() > MAX_CASE_BYTES {
+        return Err(io(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!(
+                "{} bytes, more than the {} a case file may have (case files are a few kB; tables of data belong in their own CSV files)",
+                meta.len(),
+                MAX_CASE_BYTES
+            ),
+        )));
+    }
+    let mut text = String::new();
+    std::io::Read::read_to_string(
+        &mut std::io::Read::take(std::fs::File::open(path).map_err(io)?, MAX_CASE_BYTES + 1),
+        &mut text,
+    )
+    .map_err(io)?;
+    if text.len() as u64 > MAX_CASE_BYTES {
+        return Err(io(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!("grew beyond {MAX_CASE_BYTES} bytes while it was read"),
+        )));
+    }
     let name = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -691,7 +723,8 @@ impl Case {
     /// The case as a scene (2D). Fails only if a motion table cannot be read (the message
     /// names the table file, line and column).
     pub fn scene(&self) -> Result<Scene, String> {
-        let flume = crate::structures::resolve(self, &self.base_dir.join("case.toml"))?;
+        let flume = crate::structures::resolve(self, &self.base_dir.join("case.toml"))
+            .map_err(|e| e.to_string())?;
         let dx = self.particles.spacing;
         let tank = self.tank_box();
         let t = &self.time;

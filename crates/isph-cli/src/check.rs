@@ -9,6 +9,34 @@ use isph::pressure::projection::Projection;
 use isph::pressure::source::Source;
 use std::fmt::Write;
 
+/// A number for a message: up to 6 significant digits, trailing zeros dropped, in scientific
+/// notation outside [10⁻⁴, 10⁶) (`0.312` rather than `0.31200000000000006`, `2.2251e-308`
+/// rather than 310 digits).
+pub fn num(v: Real) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let a = v.abs();
+    if (1e-4..1e6).contains(&a) {
+        let decimals = (5 - a.log10().floor() as i32).max(0) as usize;
+        let s = format!("{v:.decimals$}");
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    } else {
+        let s = format!("{v:.5e}");
+        let (mantissa, exponent) = s.split_once('e').unwrap_or((&s, "0"));
+        let mantissa = if mantissa.contains('.') {
+            mantissa.trim_end_matches('0').trim_end_matches('.')
+        } else {
+            mantissa
+        };
+        format!("{mantissa}e{exponent}")
+    }
+}
+
 /// Fewest particles allowed across a fluid region or the tank along any axis.
 pub const MIN_PARTICLES_ACROSS: Real = 4.0;
 
@@ -28,7 +56,7 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
         } else {
             Err(fail(
                 field,
-                format!("must be a positive finite number, got {v}"),
+                format!("must be a positive finite number, got {}", num(v)),
             ))
         }
     };
@@ -36,7 +64,10 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
         if v.is_finite() && v >= lo && v <= hi {
             Ok(())
         } else {
-            Err(fail(field, format!("must lie in [{lo}, {hi}], got {v}")))
+            Err(fail(
+                field,
+                format!("must lie in [{}, {}], got {}", num(lo), num(hi), num(v)),
+            ))
         }
     };
     if c.dimension != 2 {
@@ -96,8 +127,9 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
             return Err(fail(
                 "tank.max",
                 format!(
-                    "the tank must be at least {MIN_PARTICLES_ACROSS} particle spacings ({} m) long on axis {k}, got {extent} m",
-                    MIN_PARTICLES_ACROSS * dx
+                    "the tank must be at least {MIN_PARTICLES_ACROSS} particle spacings ({} m) long on axis {k}, got {} m",
+                    num(MIN_PARTICLES_ACROSS * dx),
+                    num(extent)
                 ),
             ));
         }
@@ -106,7 +138,9 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
             return Err(fail(
                 "tank.max",
                 format!(
-                    "the tank extent on axis {k} ({extent} m) must be a whole number of particle spacings (Δx = {dx} m): {cells:.4} spacings"
+                    "the tank extent on axis {k} ({} m) must be a whole number of particle spacings (Δx = {} m): {cells:.4} spacings",
+                    num(extent),
+                    num(dx)
                 ),
             ));
         }
@@ -310,13 +344,8 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
         ));
     }
     crate::structures::validate(c, &fail, &positive)?;
-    if let Err(message) = crate::structures::resolve(c, &c.base_dir.join("case.toml")) {
-        let field = if c.wavemaker.is_some() && message.contains(".csv") {
-            "wavemaker.motion.table.file"
-        } else {
-            "structure"
-        };
-        return Err(fail(field, message));
+    if let Err(e) = crate::structures::resolve(c, &c.base_dir.join("case.toml")) {
+        return Err(fail(&e.field, e.message));
     }
     for (k, (name, field)) in names.iter().enumerate() {
         let ok = !name.is_empty()
@@ -553,4 +582,21 @@ fn check_shifting(
         0.0,
         0.5,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::num;
+
+    #[test]
+    fn numbers_in_messages_are_short() {
+        assert_eq!(num(0.31200000000000006), "0.312");
+        assert_eq!(num(f64::MIN_POSITIVE), "2.22507e-308");
+        assert_eq!(num(1e308), "1e308");
+        assert_eq!(num(0.0028575), "0.0028575");
+        assert_eq!(num(-9.81), "-9.81");
+        assert_eq!(num(1000.0), "1000");
+        assert_eq!(num(123456.0), "123456");
+        assert_eq!(num(0.0), "0");
+    }
 }

@@ -939,8 +939,10 @@ fn write_front_comparisons(loaded: &LoadedCase, dir: &Path, summary: &RunSummary
             continue;
         };
         let scale = (2.0 * g / mm.column_width).sqrt();
+        // Times without a front (NaN: no fluid on the bed) are left out.
         let normalised: Vec<(Real, Real)> = series
             .iter()
+            .filter(|(_, x)| x.is_finite())
             .map(|&(t, x)| (t * scale, (x - mm.wall) / mm.column_width))
             .collect();
         let csv_path = dir.join(format!("{}_martin_moyce.csv", probe.name));

@@ -355,9 +355,20 @@ pub struct Flume {
     pub damping: Vec<DampingZone>,
 }
 
-/// Translates the flume part of a checked case; reads motion tables (their errors name the
-/// table file, line and column).
-pub fn resolve(case: &Case, case_file: &Path) -> Result<Flume, String> {
+/// A motion table that cannot be used: the case field that names it, and why (the message
+/// names the table file, and its line and column where the table itself is at fault).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{message}")]
+pub struct TableError {
+    /// Dotted path of the case field that names the table.
+    pub field: String,
+    /// What is wrong.
+    pub message: String,
+}
+
+/// Translates the flume part of a checked case; reads motion tables.
+pub fn resolve(case: &Case, case_file: &Path) -> Result<Flume, TableError> {
+    let at = |field: String| move |message: String| TableError { field, message };
     let tank_motion = match &case.tank_motion {
         None => None,
         Some(m) => Some(TankMotion {
@@ -365,20 +376,24 @@ pub fn resolve(case: &Case, case_file: &Path) -> Result<Flume, String> {
                 || Scene::default_tank_pivot(&case.tank_box()),
                 |p| Vector::<2>::new(p[0], p[1]),
             ),
-            pose: rigid_pose(&m.motion, case_file)?,
+            pose: rigid_pose(&m.motion, case_file)
+                .map_err(at("tank_motion.motion.table.file".into()))?,
         }),
     };
     let wavemaker = match &case.wavemaker {
         None => None,
-        Some(w) => Some(wavemaker(case, w, case_file)?),
+        Some(w) => {
+            Some(wavemaker(case, w, case_file).map_err(at("wavemaker.motion.table.file".into()))?)
+        }
     };
     let mut structures = Vec::new();
-    for s in &case.structure {
+    for (k, s) in case.structure.iter().enumerate() {
         let motion = match &s.motion {
             StructureMotion::Fixed => scene::StructureMotion::Fixed,
-            StructureMotion::Prescribed(m) => {
-                scene::StructureMotion::Prescribed(rigid_pose(m, case_file)?)
-            }
+            StructureMotion::Prescribed(m) => scene::StructureMotion::Prescribed(
+                rigid_pose(m, case_file)
+                    .map_err(at(format!("structure.{k}.motion.prescribed.table.file")))?,
+            ),
             StructureMotion::Floating(f) => scene::StructureMotion::Floating {
                 mass: match (f.density, f.mass, f.inertia) {
                     (Some(density), _, _) => Mass::Uniform { density },

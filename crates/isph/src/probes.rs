@@ -45,7 +45,7 @@ pub enum Probe<const D: usize> {
     /// Surge-front position \[m\]: the largest first coordinate among fluid particles below
     /// `max_height` that have at least `min_neighbors` fluid neighbours within `2h` (isolated
     /// droplets are ignored): "the furthest fluid particle on the bed" of the Martin & Moyce
-    /// comparison in the project's validation notes.
+    /// comparison in the project's validation notes. NaN when no particle qualifies.
     Front {
         /// Only particles with last coordinate below this height count \[m\].
         max_height: Real,
@@ -247,7 +247,11 @@ fn front<const D: usize>(sim: &Simulation<D>, max_height: Real, min_neighbors: u
             best = p.position[i][0];
         }
     }
-    best
+    if best == Real::NEG_INFINITY {
+        Real::NAN
+    } else {
+        best
+    }
 }
 
 #[cfg(test)]
