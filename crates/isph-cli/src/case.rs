@@ -83,13 +83,21 @@ pub struct Case {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FluidProps {
-    /// Rest density ρ0 [kg m⁻³]. Default 1000.
+    /// Rest density ρ0 [kg m⁻³], in [1, 10⁵] (air to beyond mercury). Default 1000.
     pub density: Real,
     /// Kinematic viscosity ν [m² s⁻¹]. Default 1.0e-6 (water).
     pub viscosity: Real,
-    /// Gravity vector g [m s⁻²]; the last axis is vertical. Default [0, −9.81].
+    /// Gravity vector g [m s⁻²]; the last axis is vertical. Its vertical component must point
+    /// down (negative) and |g| lie in (0, 100] m s⁻², unless `allow_unusual_gravity`. Default
+    /// [0, −9.81].
     pub gravity: Vec<Real>,
+    /// Accept any finite gravity (upward, zero, or stronger than 100 m s⁻²). Default false.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub allow_unusual_gravity: bool,
 }
+
+/// Largest gravity accepted without `allow_unusual_gravity` [m s⁻²]: about 10 g.
+pub const MAX_USUAL_GRAVITY: Real = 100.0;
 
 impl Default for FluidProps {
     fn default() -> Self {
@@ -97,6 +105,7 @@ impl Default for FluidProps {
             density: scene::WATER_DENSITY,
             viscosity: scene::WATER_VISCOSITY,
             gravity: vec![0.0, -scene::GRAVITY],
+            allow_unusual_gravity: false,
         }
     }
 }

@@ -108,9 +108,37 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
             "must be at least 1, got 0".into(),
         ));
     }
-    positive("fluid.density", c.fluid.density)?;
+    in_range("fluid.density", c.fluid.density, 1.0, 1e5)?;
     in_range("fluid.viscosity", c.fluid.viscosity, 0.0, 1.0)?;
     vector("fluid.gravity", &c.fluid.gravity)?;
+    let g = &c.fluid.gravity;
+    let g_norm = g.iter().map(|x| x * x).sum::<Real>().sqrt();
+    if !c.fluid.allow_unusual_gravity {
+        if !(g[d - 1] < 0.0) {
+            return Err(fail(
+                "fluid.gravity",
+                format!(
+                    "its vertical (last) component must be negative (gravity pointing down), got {}; set fluid.allow_unusual_gravity = true to run with it anyway",
+                    num(g[d - 1])
+                ),
+            ));
+        }
+        if g_norm > crate::case::MAX_USUAL_GRAVITY {
+            return Err(fail(
+                "fluid.gravity",
+                format!(
+                    "|g| = {} m/s² is more than {} m/s² (10 g; check the units); set fluid.allow_unusual_gravity = true to run with it anyway",
+                    num(g_norm),
+                    crate::case::MAX_USUAL_GRAVITY
+                ),
+            ));
+        }
+    } else if !(g_norm < 1e6) {
+        return Err(fail(
+            "fluid.gravity",
+            format!("|g| must be below 10⁶ m/s², got {}", num(g_norm)),
+        ));
+    }
     let dx = c.particles.spacing;
     positive("particles.spacing", dx)?;
     in_range(
@@ -184,7 +212,7 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
     in_range("time.cfl", t.cfl, 1e-4, 0.5)?;
     in_range("time.viscous", t.viscous, 1e-4, 0.5)?;
     in_range("time.force", t.force, 1e-4, 1.0)?;
-    positive("time.dt_max", t.dt_max)?;
+    in_range("time.dt_max", t.dt_max, 1e-9, 1.0)?;
     if let Some(u) = t.velocity_scale {
         positive("time.velocity_scale", u)?;
     }
@@ -344,8 +372,9 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
         ));
     }
     crate::structures::validate(c, &fail, &positive)?;
-    if let Err(e) = crate::structures::resolve(c, &c.base_dir.join("case.toml")) {
-        return Err(fail(&e.field, e.message));
+    match crate::structures::resolve(c, &c.base_dir.join("case.toml")) {
+        Err(e) => return Err(fail(&e.field, e.message)),
+        Ok(flume) => crate::structures::check_paddle_travel(c, &flume, &fail)?,
     }
     for (k, (name, field)) in names.iter().enumerate() {
         let ok = !name.is_empty()
@@ -363,9 +392,169 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
     Ok(())
 }
 
+/// Particle counts estimated from the geometry alone, without building anything.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Estimate {
+    /// Fluid particles: the fluid regions' areas over Δx² (overlaps and structures not taken
+    /// off, so rather more than the case builds).
+    pub fluid: Real,
+    /// Wall and dummy particles: the tank's walls, the paddle and each structure's bounding
+    /// box, one wall layer and the dummy layers deep.
+    pub boundary: Real,
+    /// Memory of a run [bytes] ([`estimated_bytes`] with the pairs a lattice has).
+    pub bytes: Real,
+}
+
+/// The case's particle counts and memory from its geometry: within a second whatever the
+/// resolution, so that a case too large for the machine is refused before it is built.
+pub fn estimate(c: &crate::case::Case) -> Estimate {
+    let dx = c.particles.spacing;
+    let ratio = c.particles.smoothing_ratio;
+    let layers = 1.0 + (2.0 * ratio).ceil();
+    let fluid: Real = c
+        .fluid_region
+        .iter()
+        .map(|r| {
+            (0..2)
+                .map(|k| ((r.max[k] - r.min[k]) / dx).max(0.0))
+                .product::<Real>()
+        })
+        .sum();
+    let (lx, lz) = (c.tank.max[0] - c.tank.min[0], c.tank.max[1] - c.tank.min[1]);
+    let mut walls = (lx + 2.0 * lz) / dx + 4.0 * layers;
+    if c.wavemaker.is_some() {
+        walls += lz / dx;
+    }
+    for s in &c.structure {
+        let (lo, hi) = crate::structures::shape_bounds(&s.shape());
+        walls += 2.0 * ((hi - lo).x + (hi - lo).y) / dx;
+    }
+    let boundary = walls * layers;
+    let n = fluid + boundary;
+    let support = std::f64::consts::PI * (2.0 * ratio).powi(2);
+    // A lattice has about π (2h + skin)² / Δx² pairs a particle, the skin 0.25 h at the
+    // default C_CFL.
+    let pairs = std::f64::consts::PI * (2.25 * ratio).powi(2);
+    Estimate {
+        fluid,
+        boundary,
+        bytes: estimated_bytes(n as usize, (n * pairs) as usize, support),
+    }
+}
+
+/// Memory the machine has for a run [bytes]: `MemAvailable` of `/proc/meminfo` (None where it
+/// cannot be read).
+pub fn available_memory() -> Option<Real> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: Real = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024.0)
+}
+
+/// Refuses a case whose estimated memory ([`estimate`]) exceeds `limit` bytes (the machine's
+/// available memory, or `--max-memory`), with the numbers.
+pub fn refuse_if_too_large(loaded: &LoadedCase, limit: Option<(Real, &str)>) -> Result<(), String> {
+    let Some((limit, what)) = limit else {
+        return Ok(());
+    };
+    let e = estimate(&loaded.case);
+    if e.bytes <= limit {
+        return Ok(());
+    }
+    Err(format!(
+        "{}: the case needs about {} ({:.3e} particles: {:.3e} fluid, {:.3e} wall and dummy, estimated from the geometry at Δx = {} m), more than the {} {what}; use a coarser particles.spacing (memory falls with Δx²) or a larger machine",
+        loaded.file.display(),
+        bytes_text(e.bytes),
+        e.fluid + e.boundary,
+        e.fluid,
+        e.boundary,
+        num(loaded.case.particles.spacing),
+        bytes_text(limit)
+    ))
+}
+
+const GIB: Real = 1024.0 * 1024.0 * 1024.0;
+
+/// `b` bytes in GiB, or MiB below one GiB.
+fn bytes_text(b: Real) -> String {
+    if b >= GIB {
+        format!("{:.2} GiB", b / GIB)
+    } else {
+        format!("{:.1} MiB", b / (1024.0 * 1024.0))
+    }
+}
+
+/// What is legal in a case but suspicious: each a sentence naming the field.
+pub fn warnings(loaded: &LoadedCase) -> Vec<String> {
+    let c = &loaded.case;
+    let mut out = Vec::new();
+    let dx = c.particles.spacing;
+    let g = crate::case::norm(&c.fluid.gravity);
+    if let Some(w) = &c.wavemaker {
+        let depth = w.depth.unwrap_or_else(|| c.depth_scale());
+        if let crate::structures::PaddleMotion::Regular {
+            height,
+            period,
+            wavelength,
+            ..
+        } = &w.motion
+        {
+            let t = period.unwrap_or_else(|| {
+                isph::waves::theory::period_from_wavelength(wavelength.unwrap_or(1.0), depth, g)
+            });
+            let k = isph::waves::theory::wavenumber(2.0 * std::f64::consts::PI / t, depth, g);
+            let length = 2.0 * std::f64::consts::PI / k;
+            let tank = c.tank.max[0] - c.tank.min[0];
+            if length / dx < 40.0 {
+                out.push(format!(
+                    "wavemaker.motion.regular: {:.0} particle spacings per wavelength (L = {} m); below about 40 the wave height decays along the flume",
+                    length / dx,
+                    num(length)
+                ));
+            }
+            if height / dx < 6.0 {
+                out.push(format!(
+                    "wavemaker.motion.regular.height: {:.1} particle spacings per wave height (H = {} m); below about 6 the crest is not resolved",
+                    height / dx,
+                    num(*height)
+                ));
+            }
+            if tank < 2.0 * length {
+                out.push(format!(
+                    "tank.max: the tank ({} m) holds fewer than two wavelengths (L = {} m): no room for a measuring section and an absorber",
+                    num(tank),
+                    num(length)
+                ));
+            }
+            if c.damping.is_empty() && c.structure.is_empty() {
+                out.push(
+                    "damping: regular waves without a [[damping]] zone or a beach reflect from the far wall and come back to the paddle".into(),
+                );
+            }
+        }
+    }
+    out
+}
+
+/// Particles above which `isph check` prints the geometric estimate instead of building the
+/// particles for exact counts (building takes about 3 s a million particles).
+pub const SUMMARY_BUILD_LIMIT: Real = 2e6;
+
 /// What `isph check` prints: particle counts by kind, kernel support, initial Δt, memory.
 pub fn summary(loaded: &LoadedCase) -> String {
     let c = &loaded.case;
+    let e = estimate(c);
+    if e.fluid + e.boundary > SUMMARY_BUILD_LIMIT {
+        return format!(
+            "case        {} ({})\nparticles   ≈ {:.3e} fluid, ≈ {:.3e} wall and dummy (estimated from the geometry; above {:.0e} particles they are not built for an exact count)\nmemory      ≈ {:.2} GiB (estimate)\n",
+            loaded.name,
+            loaded.file.display(),
+            e.fluid,
+            e.boundary,
+            SUMMARY_BUILD_LIMIT,
+            e.bytes / GIB
+        );
+    }
     let (sim, resolved) = match c.simulation() {
         Ok(built) => built,
         Err(e) => return format!("case {}: {e}\n", loaded.name),

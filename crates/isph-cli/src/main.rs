@@ -20,6 +20,10 @@ struct Cli {
     /// Worker threads (default: all cores, or RAYON_NUM_THREADS).
     #[arg(long, global = true)]
     threads: Option<usize>,
+    /// Refuse `run` and `check` of a case whose estimated memory exceeds this many GiB
+    /// (default: the memory available on the machine).
+    #[arg(long, global = true, value_name = "GIB")]
+    max_memory: Option<f64>,
 }
 
 #[derive(Subcommand, Debug)]
@@ -224,7 +228,27 @@ fn execute(cli: Cli) -> Result<()> {
     pool.install(|| execute_in_pool(cli))
 }
 
+/// The memory limit of `run` and `check` [bytes] and where it comes from.
+fn memory_limit(max_memory: Option<f64>) -> Result<Option<(f64, &'static str)>> {
+    match max_memory {
+        Some(g) if !(g.is_finite() && g > 0.0) => {
+            anyhow::bail!("--max-memory must be a positive number of GiB, got {g}")
+        }
+        Some(g) => Ok(Some((
+            g * 1024.0 * 1024.0 * 1024.0,
+            "given by --max-memory",
+        ))),
+        None => Ok(isph_cli::check::available_memory().map(|b| {
+            (
+                b,
+                "available on this machine (MemAvailable in /proc/meminfo)",
+            )
+        })),
+    }
+}
+
 fn execute_in_pool(cli: Cli) -> Result<()> {
+    let limit = memory_limit(cli.max_memory)?;
     let command = cli.command.unwrap_or(Command::Run {
         case: None,
         out: None,
@@ -270,7 +294,11 @@ fn execute_in_pool(cli: Cli) -> Result<()> {
         }
         Command::Check { case } => {
             let loaded = load(Some(&case))?;
+            isph_cli::check::refuse_if_too_large(&loaded, limit).map_err(anyhow::Error::msg)?;
             isph_cli::say!(raw: "{}", isph_cli::check::summary(&loaded));
+            for w in isph_cli::check::warnings(&loaded) {
+                isph_cli::say!("warning: {w}");
+            }
             isph_cli::say!("ok: {} is valid", case.display());
         }
         Command::Run {
@@ -281,6 +309,7 @@ fn execute_in_pool(cli: Cli) -> Result<()> {
             overwrite,
         } => {
             let loaded = load(case.as_deref())?;
+            isph_cli::check::refuse_if_too_large(&loaded, limit).map_err(anyhow::Error::msg)?;
             let restart = restart
                 .map(|p| isph_cli::checkpoint::locate(&p))
                 .transpose()?;
@@ -319,6 +348,9 @@ fn execute_in_pool(cli: Cli) -> Result<()> {
             };
             if !quiet {
                 isph_cli::tell!(raw: "{}", isph_cli::check::summary(&loaded));
+                for w in isph_cli::check::warnings(&loaded) {
+                    isph_cli::tell!("warning: {w}");
+                }
             }
             let interrupt = interrupt_flag()?;
             let summary = run_until(&loaded, &options, Some(&interrupt))?;

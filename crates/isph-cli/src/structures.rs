@@ -512,6 +512,50 @@ fn rigid_pose(m: &RigidMotionSpec, case_file: &Path) -> Result<PoseFn<2>, String
     })
 }
 
+/// Fewest particle spacings per wavelength a regular wave may have: below about 10 the wave is
+/// not resolved at all (40 are needed for its height to carry down a flume).
+pub const MIN_PARTICLES_PER_WAVELENGTH: Real = 10.0;
+
+/// Refuses a wavemaker whose paddle face travels into the tank over more than half its
+/// length, or back by more than the tank's length, over the run: the stroke of a wrong unit
+/// or table (a 100 m table, a 5 m stroke in a 1 m tank), not of a wave flume.
+pub fn check_paddle_travel(
+    case: &Case,
+    flume: &Flume,
+    fail: &dyn Fn(&str, String) -> CaseError,
+) -> Result<(), CaseError> {
+    let Some(w) = &flume.wavemaker else {
+        return Ok(());
+    };
+    let pose = w.paddle.pose(w.drive.clone());
+    let (bed, top) = (case.tank.min[1], case.tank.max[1]);
+    let length = case.tank.max[0] - case.tank.min[0];
+    let forward = w.paddle.forward_travel(&pose, case.end_time, bed, top);
+    let back = w.paddle.back_travel(&pose, case.end_time, bed, top);
+    let num = crate::check::num;
+    if forward > 0.5 * length {
+        return Err(fail(
+            "wavemaker.motion",
+            format!(
+                "the paddle travels {} m into the tank, more than half its length ({} m): check the stroke, the units of a motion table, and the wave height",
+                num(forward),
+                num(length)
+            ),
+        ));
+    }
+    if back > length {
+        return Err(fail(
+            "wavemaker.motion",
+            format!(
+                "the paddle travels {} m back behind its rest position, more than the tank's length ({} m): check the stroke, the units of a motion table, and the wave height",
+                num(back),
+                num(length)
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Range checks of the flume part of a case; `fail(field, message)` builds the error with the
 /// field's line, and `finite_positive(field, v)` is the check's positive-number rule.
 pub fn validate(
@@ -590,6 +634,49 @@ pub fn validate(
                             0.78 * depth
                         ),
                     ));
+                }
+                let g = crate::case::norm(&case.fluid.gravity);
+                if g > 0.0 {
+                    let period_field = if period.is_some() {
+                        "wavemaker.motion.regular.period"
+                    } else {
+                        "wavemaker.motion.regular.wavelength"
+                    };
+                    let t = period.unwrap_or_else(|| {
+                        isph::waves::theory::period_from_wavelength(
+                            wavelength.unwrap_or(1.0),
+                            depth,
+                            g,
+                        )
+                    });
+                    let k =
+                        isph::waves::theory::wavenumber(2.0 * std::f64::consts::PI / t, depth, g);
+                    let length = 2.0 * std::f64::consts::PI / k;
+                    let dx = case.particles.spacing;
+                    if length < MIN_PARTICLES_PER_WAVELENGTH * dx {
+                        return Err(fail(
+                            period_field,
+                            format!(
+                                "the wave is {} m long (linear dispersion in {} m of water), {:.1} particle spacings: at least {MIN_PARTICLES_PER_WAVELENGTH} are needed (a longer period or a finer spacing)",
+                                crate::check::num(length),
+                                crate::check::num(depth),
+                                length / dx
+                            ),
+                        ));
+                    }
+                    let miche = 0.142 * length * (k * depth).tanh();
+                    if *height > miche {
+                        return Err(fail(
+                            "wavemaker.motion.regular.height",
+                            format!(
+                                "must be below the breaking limit of a wave {} m long in {} m of water, H = 0.142 L tanh(kh) = {} m (Miche 1944), got {}",
+                                crate::check::num(length),
+                                crate::check::num(depth),
+                                crate::check::num(miche),
+                                crate::check::num(*height)
+                            ),
+                        ));
+                    }
                 }
             }
             PaddleMotion::Solitary { height } => {

@@ -138,18 +138,27 @@ impl Paddle {
     /// The face runs from the bed to the tank top `top` \[m\]; for a flap its top end travels
     /// furthest.
     pub fn back_travel(&self, pose: &PoseFn<2>, duration: Real, bed: Real, top: Real) -> Real {
+        -self.face_range(pose, duration, bed, top)[0]
+    }
+
+    /// Furthest travel of the paddle face into the tank, in front of its rest position, over
+    /// `[0, duration]` \[m\] (0 if it never moves forward), sampled as
+    /// [`Paddle::back_travel`] is: what a case check compares with the tank's length.
+    pub fn forward_travel(&self, pose: &PoseFn<2>, duration: Real, bed: Real, top: Real) -> Real {
+        self.face_range(pose, duration, bed, top)[1]
+    }
+
+    /// `[min(0, least face x), max(0, largest face x)]` relative to the rest position \[m\]:
+    /// both ends of the face (the bed end and the top end `top`) over the sampled instants.
+    fn face_range(&self, pose: &PoseFn<2>, duration: Real, bed: Real, top: Real) -> [Real; 2] {
         let hinge = self.hinge_height();
         let ends = [top - (bed + hinge), -hinge];
-        (0..=TRAVEL_SAMPLES)
-            .map(|k| {
-                let p = pose(duration * k as Real / TRAVEL_SAMPLES as Real);
-                let face = ends
-                    .iter()
-                    .map(|&z| p.offset[0] - p.angle.sin() * z)
-                    .fold(Real::INFINITY, Real::min);
-                -face
-            })
-            .fold(0.0, Real::max)
+        (0..=TRAVEL_SAMPLES).fold([0.0, 0.0], |[lo, hi], k| {
+            let p = pose(duration * k as Real / TRAVEL_SAMPLES as Real);
+            ends.iter()
+                .map(|&z| p.offset[0] - p.angle.sin() * z)
+                .fold([lo, hi], |[lo, hi], x| [lo.min(x), hi.max(x)])
+        })
     }
 }
 
