@@ -112,7 +112,7 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
     in_range("fluid.viscosity", c.fluid.viscosity, 0.0, 1.0)?;
     vector("fluid.gravity", &c.fluid.gravity)?;
     let g = &c.fluid.gravity;
-    let g_norm = g.iter().map(|x| x * x).sum::<Real>().sqrt();
+    let g_norm = g.iter().fold(0.0, |a: Real, x| a.hypot(*x));
     if !c.fluid.allow_unusual_gravity {
         if !(g[d - 1] < 0.0) {
             return Err(fail(

@@ -774,9 +774,11 @@ pub fn validate(
                         return Err(fail(
                             &field(&format!("rectangle.{corner}")),
                             format!(
-                                "a rectangle's faces must lie on the particle lattice (tank.min + whole spacings of Δx = {dx} m) so that its wall layer is one flat row; component {c} is {} m, the nearest allowed values are {lo} and {} m (use a polygon for off-lattice shapes)",
-                                v[c],
-                                lo + dx
+                                "a rectangle's faces must lie on the particle lattice (tank.min + whole spacings of Δx = {} m) so that its wall layer is one flat row; component {c} is {} m, the nearest allowed values are {} and {} m (use a polygon for off-lattice shapes)",
+                                crate::check::num(dx),
+                                crate::check::num(v[c]),
+                                crate::check::num(lo),
+                                crate::check::num(lo + dx)
                             ),
                         ));
                     }
