@@ -114,7 +114,7 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
     let g = &c.fluid.gravity;
     let g_norm = g.iter().fold(0.0, |a: Real, x| a.hypot(*x));
     if !c.fluid.allow_unusual_gravity {
-        if !(g[d - 1] < 0.0) {
+        if g[d - 1] >= 0.0 {
             return Err(fail(
                 "fluid.gravity",
                 format!(
@@ -133,7 +133,7 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
                 ),
             ));
         }
-    } else if !(g_norm < 1e6) {
+    } else if g_norm >= 1e6 {
         return Err(fail(
             "fluid.gravity",
             format!("|g| must be below 10⁶ m/s², got {}", num(g_norm)),
