@@ -151,13 +151,24 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
     vector("tank.max", &c.tank.max)?;
     for k in 0..d {
         let extent = c.tank.max[k] - c.tank.min[k];
-        if extent < MIN_PARTICLES_ACROSS * dx {
+        if extent <= 0.0 {
             return Err(fail(
                 "tank.max",
                 format!(
-                    "the tank must be at least {MIN_PARTICLES_ACROSS} particle spacings ({} m) long on axis {k}, got {} m",
-                    num(MIN_PARTICLES_ACROSS * dx),
-                    num(extent)
+                    "must be greater than tank.min on axis {k}, got max {} m against min {} m",
+                    num(c.tank.max[k]),
+                    num(c.tank.min[k])
+                ),
+            ));
+        }
+        if extent < MIN_PARTICLES_ACROSS * dx {
+            return Err(fail(
+                "particles.spacing",
+                format!(
+                    "Δx = {} m leaves fewer than {MIN_PARTICLES_ACROSS} particles across the tank's {} m on axis {k}: the spacing must be at most {} m",
+                    num(dx),
+                    num(extent),
+                    num(extent / MIN_PARTICLES_ACROSS)
                 ),
             ));
         }
@@ -193,7 +204,20 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
                     &field(if region.min[k] < c.tank.min[k] - tol { "min" } else { "max" }),
                     format!(
                         "the fluid region must lie inside the tank: on axis {k} it spans [{}, {}] m, the tank [{}, {}] m",
-                        region.min[k], region.max[k], c.tank.min[k], c.tank.max[k]
+                        num(region.min[k]),
+                        num(region.max[k]),
+                        num(c.tank.min[k]),
+                        num(c.tank.max[k])
+                    ),
+                ));
+            }
+            if region.max[k] <= region.min[k] {
+                return Err(fail(
+                    &field("max"),
+                    format!(
+                        "must be greater than min on axis {k} (the region's upper corner), got max {} m against min {} m",
+                        num(region.max[k]),
+                        num(region.min[k])
                     ),
                 ));
             }

@@ -6,6 +6,7 @@ use crate::checkpoint::{self, CheckpointFile, LoopState};
 use crate::output::csv::RowFile;
 use crate::output::plot::{line_chart, Series, Style};
 use crate::output::vtk::{write_vtu, PointArray, PvdCollection};
+use crate::output::{write_atomically, Durability};
 use crate::reference;
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -13,8 +14,7 @@ use isph::math::Real;
 use isph::probes::Probe;
 use isph::simulation::{Simulation, StepReport};
 use std::fmt::Write as _;
-use std::fs::File;
-use std::io::{BufWriter, IsTerminal, Write};
+use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -151,12 +151,6 @@ struct Outputs {
     bodies: Option<(RowFile, Vec<usize>)>,
     frame: usize,
     with_boundary: bool,
-}
-
-fn create(path: &Path) -> Result<BufWriter<File>> {
-    Ok(BufWriter::new(File::create(path).with_context(|| {
-        format!("cannot create {}", path.display())
-    })?))
 }
 
 /// The header of `diagnostics.csv` (README, "Outputs").
@@ -946,15 +940,17 @@ fn write_front_comparisons(loaded: &LoadedCase, dir: &Path, summary: &RunSummary
             .map(|&(t, x)| (t * scale, (x - mm.wall) / mm.column_width))
             .collect();
         let csv_path = dir.join(format!("{}_martin_moyce.csv", probe.name));
-        let mut csv = create(&csv_path)?;
-        writeln!(csv, "# Surge front Z = (x - wall)/a against T = t sqrt(2g/a), a = {} m; Z_experiment: Martin & Moyce (1952), doi:10.1098/rsta.1952.0006, linearly interpolated", mm.column_width)?;
-        writeln!(csv, "T,Z_simulated,Z_experiment")?;
-        for &(t, z) in &normalised {
-            let e =
-                reference::interpolate(&experiment, t).map_or(String::new(), |v| format!("{v}"));
-            writeln!(csv, "{t},{z},{e}")?;
-        }
-        csv.flush()?;
+        write_atomically(&csv_path, Durability::Rename, |csv| {
+            writeln!(csv, "# Surge front Z = (x - wall)/a against T = t sqrt(2g/a), a = {} m; Z_experiment: Martin & Moyce (1952), doi:10.1098/rsta.1952.0006, linearly interpolated", mm.column_width)?;
+            writeln!(csv, "T,Z_simulated,Z_experiment")?;
+            for &(t, z) in &normalised {
+                let e = reference::interpolate(&experiment, t)
+                    .map_or(String::new(), |v| format!("{v}"));
+                writeln!(csv, "{t},{z},{e}")?;
+            }
+            Ok(())
+        })
+        .with_context(|| format!("cannot write {}", csv_path.display()))?;
         let png = dir.join(format!("{}_martin_moyce.png", probe.name));
         line_chart(
             &png,

@@ -314,7 +314,8 @@ pub fn overlay_chart(
         path: path.to_path_buf(),
         message: e.to_string(),
     };
-    let root = BitMapBackend::new(path, (WIDTH, HEIGHT)).into_drawing_area();
+    let partial = partial_path(path);
+    let root = BitMapBackend::new(&partial, (WIDTH, HEIGHT)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| draw_err(&e))?;
     let (x_range, y_range) = (padded_range(x_min, x_max), padded_range(y_min, y_max));
     let (x_ticks, y_ticks) = (
@@ -416,7 +417,8 @@ pub fn overlay_chart(
             .map_err(|e| draw_err(&e))?;
     }
     root.present().map_err(|e| draw_err(&e))?;
-    Ok(())
+    drop(root);
+    std::fs::rename(&partial, path).map_err(|e| draw_err(&e))
 }
 
 /// Colour of a value at fraction `s` ∈ [0, 1] of the colour scale: linear between five stops
@@ -509,7 +511,8 @@ pub fn pressure_snapshot(
         path: path.to_path_buf(),
         message: e.to_string(),
     };
-    let root = BitMapBackend::new(path, (WIDTH, HEIGHT)).into_drawing_area();
+    let partial = partial_path(path);
+    let root = BitMapBackend::new(&partial, (WIDTH, HEIGHT)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| draw_err(&e))?;
     let root = root
         .titled(title, (FONT_FAMILY, 30))
@@ -616,7 +619,8 @@ pub fn pressure_snapshot(
         .map_err(|e| draw_err(&e))?;
     }
     root.present().map_err(|e| draw_err(&e))?;
-    Ok(())
+    drop(root);
+    std::fs::rename(&partial, path).map_err(|e| draw_err(&e))
 }
 
 /// A colour-bar extreme with four significant digits.
@@ -626,6 +630,15 @@ fn fmt_extreme(v: f64) -> String {
     } else {
         format!("{v:.4}")
     }
+}
+
+/// Where a chart is drawn before it is renamed to `path`, so that `path` is a whole PNG or
+/// absent: `.<name>.partial.png` beside it (the encoder takes the format from the extension).
+fn partial_path(path: &Path) -> std::path::PathBuf {
+    let name = path
+        .file_name()
+        .map_or_else(|| "chart".to_string(), |n| n.to_string_lossy().into_owned());
+    path.with_file_name(format!(".{name}.partial.png"))
 }
 
 #[cfg(test)]
