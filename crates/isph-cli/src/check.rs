@@ -64,9 +64,14 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
         if v.is_finite() && v >= lo && v <= hi {
             Ok(())
         } else {
+            let lower = if lo == Real::MIN_POSITIVE {
+                "(0".to_string()
+            } else {
+                format!("[{}", num(lo))
+            };
             Err(fail(
                 field,
-                format!("must lie in [{}, {}], got {}", num(lo), num(hi), num(v)),
+                format!("must lie in {lower}, {}], got {}", num(hi), num(v)),
             ))
         }
     };

@@ -516,8 +516,14 @@ fn rigid_pose(m: &RigidMotionSpec, case_file: &Path) -> Result<PoseFn<2>, String
 /// not resolved at all (40 are needed for its height to carry down a flume).
 pub const MIN_PARTICLES_PER_WAVELENGTH: Real = 10.0;
 
+/// Largest paddle stroke (forward plus back travel of the face) accepted, in still-water
+/// depths: Goring's solitary wave of the largest allowed height, 0.6 h, takes a stroke of
+/// √(16 H / 3 h) h ≈ 1.8 h; regular waves take less.
+pub const MAX_STROKE_PER_DEPTH: Real = 2.5;
+
 /// Refuses a wavemaker whose paddle face travels into the tank over more than half its
-/// length, or back by more than the tank's length, over the run: the stroke of a wrong unit
+/// length, back by more than the tank's length, or over a stroke of more than
+/// [`MAX_STROKE_PER_DEPTH`] depths over the run: the stroke of a wrong unit
 /// or table (a 100 m table, a 5 m stroke in a 1 m tank), not of a wave flume.
 pub fn check_paddle_travel(
     case: &Case,
@@ -540,6 +546,17 @@ pub fn check_paddle_travel(
                 "the paddle travels {} m into the tank, more than half its length ({} m): check the stroke, the units of a motion table, and the wave height",
                 num(forward),
                 num(length)
+            ),
+        ));
+    }
+    let depth = w.paddle.depth;
+    if forward + back > MAX_STROKE_PER_DEPTH * depth {
+        return Err(fail(
+            "wavemaker.motion",
+            format!(
+                "the paddle's stroke is {} m, more than {MAX_STROKE_PER_DEPTH} times the still-water depth ({} m), beyond what a wavemaker does (a solitary wave of 0.6 h takes 1.8 h): check the stroke, the units of a motion table, and the wave height",
+                num(forward + back),
+                num(depth)
             ),
         ));
     }

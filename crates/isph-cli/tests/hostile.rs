@@ -80,10 +80,13 @@ fn implausible_physics_is_refused_naming_the_field() {
         dt.contains("field `time.dt_max`") && dt.contains("1e-300"),
         "{dt}"
     );
-    // Numbers in messages are short (no 310-digit f64::MIN_POSITIVE).
+    // Numbers in messages are short (no 310-digit f64::MIN_POSITIVE as the lower bound).
     let interval =
         refused(&dam_break().replace("output_interval = 0.004", "output_interval = 0.0"));
-    assert!(interval.contains("2.22507e-308"), "{interval}");
+    assert!(
+        interval.contains("must lie in (0, 0.25], got 0"),
+        "{interval}"
+    );
 }
 
 #[test]
@@ -95,6 +98,16 @@ fn a_wavemaker_that_leaves_the_tank_or_an_unresolved_wave_is_refused() {
     assert!(
         stroke.contains("field `wavemaker.motion`") && stroke.contains("into the tank"),
         "{stroke}"
+    );
+    // A 2 m stroke in 0.4 m of water, in a tank long enough for it.
+    let deep = refused(
+        &flume("{ sinusoidal = { amplitude = 1.0, period = 4.0, ramp_periods = 0.0 } }")
+            .replace("4.0, 0.8", "12.0, 0.8")
+            .replace("4.0, 0.4", "12.0, 0.4"),
+    );
+    assert!(
+        deep.contains("field `wavemaker.motion`") && deep.contains("still-water depth"),
+        "{deep}"
     );
     // A wave 3 spacings long: T = 0.11 s gives L ≈ 1.6 cm in deep water.
     let short = refused(&flume("{ regular = { height = 0.001, period = 0.2 } }"));
