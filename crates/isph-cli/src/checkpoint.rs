@@ -93,24 +93,17 @@ pub fn write(dir: &Path, checkpoint: &CheckpointFile, keep: usize) -> Result<Pat
 /// The complete checkpoints in `dir`, oldest first, with their step counts (temporary files
 /// of an interrupted write are not listed). An absent folder has none.
 pub fn list(dir: &Path) -> Result<Vec<(usize, PathBuf)>> {
-    let mut found = Vec::new();
-    let entries = match std::fs::read_dir(dir) {
-        Ok(e) => e,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(found),
-        Err(e) => return Err(e).with_context(|| format!("cannot list {}", dir.display())),
-    };
-    for entry in entries {
-        let entry = entry.with_context(|| format!("cannot list {}", dir.display()))?;
-        let name = entry.file_name();
-        let Some(name) = name.to_str() else { continue };
-        let step = name
-            .strip_prefix("checkpoint_")
-            .and_then(|s| s.strip_suffix(".isph"))
-            .and_then(|s| s.parse::<usize>().ok());
-        if let Some(step) = step {
-            found.push((step, entry.path()));
-        }
-    }
+    let mut found: Vec<(usize, PathBuf)> = crate::output::folder_entries(dir)?
+        .into_iter()
+        .filter_map(|(name, path)| {
+            let step = name
+                .strip_prefix("checkpoint_")?
+                .strip_suffix(".isph")?
+                .parse::<usize>()
+                .ok()?;
+            Some((step, path))
+        })
+        .collect();
     found.sort();
     Ok(found)
 }

@@ -158,33 +158,30 @@ const DIAGNOSTICS_HEADER: &str = "time,dt,dt_limit,ppe_iterations,ppe_residual,p
 
 /// The files an earlier run leaves in its output folder (the ones `--overwrite` clears).
 fn earlier_run_files(dir: &Path) -> Result<Vec<PathBuf>> {
-    let mut found = Vec::new();
-    let entries = match std::fs::read_dir(dir) {
-        Ok(e) => e,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(found),
-        Err(e) => return Err(e).with_context(|| format!("cannot list {}", dir.display())),
-    };
-    for entry in entries {
-        let entry = entry.with_context(|| format!("cannot list {}", dir.display()))?;
-        let name = entry.file_name().to_string_lossy().into_owned();
-        let ours = matches!(
-            name.as_str(),
-            "case.resolved.toml"
-                | "probes.csv"
-                | "diagnostics.csv"
-                | "bodies.csv"
-                | "particles.pvd"
-                | "failed.vtu"
-                | checkpoint::FOLDER
-        ) || (name.starts_with("particles_") && name.ends_with(".vtu"))
-            || name.ends_with("_martin_moyce.csv")
-            || name.ends_with("_martin_moyce.png")
-            || name.ends_with("_loads.png")
-            || name.ends_with("_motion.png");
-        if ours {
-            found.push(entry.path());
-        }
-    }
+    let mut found: Vec<PathBuf> = crate::output::folder_entries(dir)?
+        .into_iter()
+        .filter(|(name, _)| {
+            matches!(
+                name.as_str(),
+                "case.resolved.toml"
+                    | "probes.csv"
+                    | "diagnostics.csv"
+                    | "bodies.csv"
+                    | "particles.pvd"
+                    | "failed.vtu"
+                    | checkpoint::FOLDER
+            ) || (name.starts_with("particles_") && name.ends_with(".vtu"))
+                || [
+                    "_martin_moyce.csv",
+                    "_martin_moyce.png",
+                    "_loads.png",
+                    "_motion.png",
+                ]
+                .iter()
+                .any(|end| name.ends_with(end))
+        })
+        .map(|(_, path)| path)
+        .collect();
     found.sort();
     Ok(found)
 }

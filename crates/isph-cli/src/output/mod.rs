@@ -5,6 +5,7 @@ pub mod csv;
 pub mod plot;
 pub mod vtk;
 
+use anyhow::Context;
 use std::fs::{self, File};
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -45,4 +46,22 @@ pub fn write_atomically(
         let _ = fs::remove_file(&tmp);
     }
     result
+}
+
+/// The entries of `dir` as (file name, path), names that are not UTF-8 left out; an absent
+/// folder has none. Errors name the folder.
+pub fn folder_entries(dir: &Path) -> anyhow::Result<Vec<(String, PathBuf)>> {
+    let entries = match fs::read_dir(dir) {
+        Ok(e) => e,
+        Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(e).with_context(|| format!("cannot list {}", dir.display())),
+    };
+    let mut found = Vec::new();
+    for entry in entries {
+        let entry = entry.with_context(|| format!("cannot list {}", dir.display()))?;
+        if let Some(name) = entry.file_name().to_str() {
+            found.push((name.to_string(), entry.path()));
+        }
+    }
+    Ok(found)
 }
