@@ -403,7 +403,7 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
     crate::structures::validate(c, &fail, &positive)?;
     match crate::structures::resolve(c, &c.base_dir.join("case.toml")) {
         Err(e) => return Err(fail(&e.field, e.message)),
-        Ok(flume) => crate::structures::check_paddle_travel(c, &flume, &fail)?,
+        Ok(flume) => crate::structures::check_prescribed_travel(c, &flume, &fail)?,
     }
     for (k, (name, field)) in names.iter().enumerate() {
         let ok = !name.is_empty()

@@ -521,15 +521,48 @@ pub const MIN_PARTICLES_PER_WAVELENGTH: Real = 10.0;
 /// √(16 H / 3 h) h ≈ 1.8 h; regular waves take less.
 pub const MAX_STROKE_PER_DEPTH: Real = 2.5;
 
-/// Refuses a wavemaker whose paddle face travels into the tank over more than half its
-/// length, back by more than the tank's length, or over a stroke of more than
-/// [`MAX_STROKE_PER_DEPTH`] depths over the run: the stroke of a wrong unit
+/// Refuses a structure whose prescribed motion carries a corner out of the tank, and a
+/// wavemaker whose paddle face travels into the tank over more than half its length, back by
+/// more than the tank's length, or over a stroke of more than [`MAX_STROKE_PER_DEPTH`] depths
+/// over the run (sampled at [`motion::TRAVEL_SAMPLES`] + 1 instants): the stroke of a wrong unit
 /// or table (a 100 m table, a 5 m stroke in a 1 m tank), not of a wave flume.
-pub fn check_paddle_travel(
+pub fn check_prescribed_travel(
     case: &Case,
     flume: &Flume,
     fail: &dyn Fn(&str, String) -> CaseError,
 ) -> Result<(), CaseError> {
+    let num = crate::check::num;
+    let (lo, hi) = (
+        Vector::<2>::new(case.tank.min[0], case.tank.min[1]),
+        Vector::<2>::new(case.tank.max[0], case.tank.max[1]),
+    );
+    for (k, s) in flume.structures.iter().enumerate() {
+        let scene::StructureMotion::Prescribed(pose) = &s.motion else {
+            continue;
+        };
+        let corners = s.shape.vertices();
+        for n in 0..=motion::TRAVEL_SAMPLES {
+            let t = case.end_time * n as Real / motion::TRAVEL_SAMPLES as Real;
+            let p = pose(t);
+            for v in &corners {
+                let r = s.reference + p.offset + isph::bodies::rotate(&(v - s.reference), p.angle);
+                if (0..2).any(|c| r[c] < lo[c] || r[c] > hi[c]) {
+                    return Err(fail(
+                        &format!("structure.{k}.motion"),
+                        format!(
+                            "the prescribed motion carries the corner ({}, {}) m of `{}` to ({}, {}) m at t = {} s, outside the tank: check the amplitude and the units of a motion table",
+                            num(v.x),
+                            num(v.y),
+                            s.name,
+                            num(r.x),
+                            num(r.y),
+                            num(t)
+                        ),
+                    ));
+                }
+            }
+        }
+    }
     let Some(w) = &flume.wavemaker else {
         return Ok(());
     };
@@ -538,7 +571,6 @@ pub fn check_paddle_travel(
     let length = case.tank.max[0] - case.tank.min[0];
     let forward = w.paddle.forward_travel(&pose, case.end_time, bed, top);
     let back = w.paddle.back_travel(&pose, case.end_time, bed, top);
-    let num = crate::check::num;
     if forward > 0.5 * length {
         return Err(fail(
             "wavemaker.motion",

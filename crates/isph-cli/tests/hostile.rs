@@ -153,6 +153,13 @@ fn motion_table_errors_name_their_own_field() {
         e.contains("field `structure.0.motion.prescribed.table.file`") && e.contains("gate.csv"),
         "{e}"
     );
+    // A gate table in centimetres read as metres carries the gate out of the tank.
+    std::fs::write(dir.join("gate.csv"), "time,x,z,angle\n0,0,0,0\n0.1,5,0,0\n").unwrap();
+    let e = case::load(&dir.join("case.toml")).unwrap_err().to_string();
+    assert!(
+        e.contains("field `structure.0.motion`") && e.contains("outside the tank"),
+        "{e}"
+    );
     // A folder where the tank-motion table should be.
     std::fs::create_dir_all(dir.join("tank.csv")).unwrap();
     let text = dam_break() + "\n[tank_motion]\nmotion = { table = { file = \"tank.csv\" } }\n";

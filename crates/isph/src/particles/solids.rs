@@ -95,7 +95,7 @@ fn segments_intersect(p1: &Vector<2>, p2: &Vector<2>, q1: &Vector<2>, q2: &Vecto
 impl Shape {
     /// The vertices in the order that defines the edges (a rectangle's corners counter-clockwise
     /// from `min`) [m].
-    fn vertices(&self) -> Vec<Vector<2>> {
+    pub fn vertices(&self) -> Vec<Vector<2>> {
         match self {
             Shape::Rectangle { min, max } => vec![
                 *min,
