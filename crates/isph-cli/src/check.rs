@@ -301,6 +301,8 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
             )?;
         }
     }
+    // The structures first: a probe fixed to one reads its (checked) shape.
+    crate::structures::validate(c, &fail, &positive)?;
     let inside =
         |p: &[Real]| (0..d).all(|k| p[k] >= c.tank.min[k] - tol && p[k] <= c.tank.max[k] + tol);
     let mut names: Vec<(&str, String)> = Vec::new();
@@ -400,7 +402,6 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
             format!("must lie in [0, 200], got {}", c.coupling.max_iterations),
         ));
     }
-    crate::structures::validate(c, &fail, &positive)?;
     match crate::structures::resolve(c, &c.base_dir.join("case.toml")) {
         Err(e) => return Err(fail(&e.field, e.message)),
         Ok(flume) => crate::structures::check_prescribed_travel(c, &flume, &fail)?,

@@ -212,6 +212,18 @@ fn a_case_too_large_for_the_machine_is_refused_at_once() {
     assert!(!dir.join("out").exists(), "nothing written");
 }
 
+#[test]
+fn findings_of_the_fuzzer_are_refused_without_a_panic() {
+    // cargo-fuzz, 524 028 executions: a polygon vertex with one coordinate in a case whose
+    // pressure probe is fixed to that structure panicked in the probe's check, which read the
+    // shape before the structures were checked.
+    let text = std::fs::read_to_string(cases_dir().join("sundsdal_heave_decay_2d.toml"))
+        .unwrap()
+        .replace("[4.6000, 1.0560],", "[4.6000],");
+    let e = refused(&text);
+    assert!(e.contains("field `structure.0.polygon"), "{e}");
+}
+
 /// Every shipped case file's text.
 fn shipped() -> Vec<String> {
     let mut v: Vec<String> = std::fs::read_dir(cases_dir())
