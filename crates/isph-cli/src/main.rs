@@ -249,12 +249,14 @@ fn memory_limit(max_memory: Option<f64>) -> Result<Option<(f64, &'static str)>> 
 
 fn execute_in_pool(cli: Cli) -> Result<()> {
     let limit = memory_limit(cli.max_memory)?;
+    // The bare command is the demo (`cargo run --release`): it replaces its own earlier output,
+    // so that running it again does not fail.
     let command = cli.command.unwrap_or(Command::Run {
         case: None,
         out: None,
         quiet: false,
         restart: None,
-        overwrite: false,
+        overwrite: true,
     });
     match command {
         Command::Validate {
