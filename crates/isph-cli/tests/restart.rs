@@ -182,6 +182,46 @@ fn a_restarted_motion_table_run_repeats_the_uninterrupted_run() {
 }
 
 #[test]
+fn taking_checkpoints_changes_nothing_and_old_ones_are_pruned() {
+    // Checkpoints at every restart point (a wall-clock interval of a nanosecond) against none.
+    let root = temp_dir("unchanged");
+    let none = dam_break(0.06)
+        .replace("checkpoint_interval = 0.03\n", "")
+        .replace("checkpoints_kept = 3\n", "");
+    let every = dam_break(0.06).replace(
+        "checkpoint_interval = 0.03",
+        "checkpoint_wall_interval = 1e-9",
+    );
+    let plain = root.join("plain");
+    run(
+        &case_file(&root, &none),
+        &RunOptions::new(&plain, Progress::Quiet),
+    )
+    .unwrap_or_else(|e| panic!("{e:#}"));
+    assert!(!plain.join("checkpoints").exists());
+    let checked = root.join("checked");
+    let summary = run(
+        &case_file(&root, &every),
+        &RunOptions::new(&checked, Progress::Quiet),
+    )
+    .unwrap_or_else(|e| panic!("{e:#}"));
+    assert_same_outputs(&plain, &checked);
+    let kept = isph_cli::checkpoint::list(&checked.join("checkpoints")).unwrap();
+    let steps: Vec<usize> = kept.iter().map(|(s, _)| *s).collect();
+    let last = summary.steps / 50 * 50;
+    let last = if last == summary.steps {
+        last - 50
+    } else {
+        last
+    };
+    assert_eq!(
+        steps,
+        vec![last - 100, last - 50, last],
+        "the newest 3, every 50 steps"
+    );
+}
+
+#[test]
 fn a_checkpoint_of_another_case_or_a_damaged_one_is_refused() {
     let root = temp_dir("refuse");
     let loaded = case_file(&root, &dam_break(0.04));
