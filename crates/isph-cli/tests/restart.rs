@@ -208,12 +208,8 @@ fn taking_checkpoints_changes_nothing_and_old_ones_are_pruned() {
     assert_same_outputs(&plain, &checked);
     let kept = isph_cli::checkpoint::list(&checked.join("checkpoints")).unwrap();
     let steps: Vec<usize> = kept.iter().map(|(s, _)| *s).collect();
+    // The last restart point, the final step included (the loop checks after every step).
     let last = summary.steps / 50 * 50;
-    let last = if last == summary.steps {
-        last - 50
-    } else {
-        last
-    };
     assert_eq!(
         steps,
         vec![last - 100, last - 50, last],
