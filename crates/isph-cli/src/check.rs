@@ -522,18 +522,17 @@ pub fn warnings(loaded: &LoadedCase) -> Vec<String> {
     let g = crate::case::norm(&c.fluid.gravity);
     if let Some(w) = &c.wavemaker {
         let depth = w.depth.unwrap_or_else(|| c.depth_scale());
-        if let crate::structures::PaddleMotion::Regular {
-            height,
-            period,
-            wavelength,
-            ..
-        } = &w.motion
+        if let (
+            crate::structures::PaddleMotion::Regular {
+                height,
+                period,
+                wavelength,
+                ..
+            },
+            true,
+        ) = (&w.motion, g > 0.0)
         {
-            let t = period.unwrap_or_else(|| {
-                isph::waves::theory::period_from_wavelength(wavelength.unwrap_or(1.0), depth, g)
-            });
-            let k = isph::waves::theory::wavenumber(2.0 * std::f64::consts::PI / t, depth, g);
-            let length = 2.0 * std::f64::consts::PI / k;
+            let (_, length) = crate::structures::regular_wave(*period, *wavelength, depth, g);
             let tank = c.tank.max[0] - c.tank.min[0];
             if length / dx < 40.0 {
                 out.push(format!(

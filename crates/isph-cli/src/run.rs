@@ -787,13 +787,11 @@ pub fn run_until(
         }
         if (stopping || plan.due(sim.time, tiny)) && sim.at_restart_point() {
             summary.wall_seconds = earlier_wall + start.elapsed().as_secs_f64();
+            plan.written(sim.time, tiny);
             let loop_state = LoopState {
                 next_output,
                 frame: out.frame,
-                next_checkpoint: {
-                    plan.written(sim.time, tiny);
-                    plan.next
-                },
+                next_checkpoint: plan.next,
                 unconverged_steps: summary.unconverged_steps,
                 wall_seconds: summary.wall_seconds,
                 csv_lengths: out.csv_lengths(),

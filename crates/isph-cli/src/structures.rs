@@ -451,9 +451,7 @@ fn wavemaker(case: &Case, w: &WavemakerSpec, case_file: &Path) -> Result<Wavemak
             ramp_periods,
         } => Drive::Regular {
             height: *height,
-            period: period.unwrap_or_else(|| {
-                isph::waves::theory::period_from_wavelength(wavelength.unwrap_or(1.0), depth, g)
-            }),
+            period: regular_wave(*period, *wavelength, depth, g).0,
             ramp_periods: *ramp_periods,
         },
         PaddleMotion::Solitary { height } => Drive::Solitary { height: *height },
@@ -510,6 +508,28 @@ fn rigid_pose(m: &RigidMotionSpec, case_file: &Path) -> Result<PoseFn<2>, String
             motion::tabulated(column(0), column(1), column(2))
         }
     })
+}
+
+/// A regular wave's period \[s\] and wavelength \[m\] in water `depth` \[m\] deep under gravity
+/// `g` \[m s⁻²\] (> 0), by linear dispersion: `[wavemaker.motion.regular]` gives one of `period`
+/// and `wavelength` (checked), and the other follows.
+pub fn regular_wave(
+    period: Option<Real>,
+    wavelength: Option<Real>,
+    depth: Real,
+    g: Real,
+) -> (Real, Real) {
+    use isph::waves::theory::{period_from_wavelength, wavenumber};
+    match (period, wavelength) {
+        (Some(t), _) => {
+            let k = wavenumber(2.0 * std::f64::consts::PI / t, depth, g);
+            (t, 2.0 * std::f64::consts::PI / k)
+        }
+        (None, l) => {
+            let l = l.unwrap_or(1.0);
+            (period_from_wavelength(l, depth, g), l)
+        }
+    }
 }
 
 /// Fewest particle spacings per wavelength a regular wave may have: below about 10 the wave is
@@ -691,16 +711,8 @@ pub fn validate(
                     } else {
                         "wavemaker.motion.regular.wavelength"
                     };
-                    let t = period.unwrap_or_else(|| {
-                        isph::waves::theory::period_from_wavelength(
-                            wavelength.unwrap_or(1.0),
-                            depth,
-                            g,
-                        )
-                    });
-                    let k =
-                        isph::waves::theory::wavenumber(2.0 * std::f64::consts::PI / t, depth, g);
-                    let length = 2.0 * std::f64::consts::PI / k;
+                    let (_, length) = regular_wave(*period, *wavelength, depth, g);
+                    let k = 2.0 * std::f64::consts::PI / length;
                     let dx = case.particles.spacing;
                     if length < MIN_PARTICLES_PER_WAVELENGTH * dx {
                         return Err(fail(
