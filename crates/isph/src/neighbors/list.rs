@@ -151,7 +151,8 @@ impl<const D: usize> NeighborList<D> {
         // candidates are read in runs of the grid's cell-ordered f32 positions `a`, and a pair
         // is one when `|a_i − a_j| < radius` (in f64, on the rounded positions: the same test
         // both ways, and the one the guard of `evaluate` is measured against); `i` itself, at
-        // distance 0, is one of the candidates.
+        // distance 0, is one of the candidates, unless its position is not a number (then no
+        // distance passes the test, and the particle has no pairs; the step's checks name it).
         let sorted = grid.sorted();
         let at = grid.sorted_positions();
         self.offsets.clear();
@@ -168,7 +169,7 @@ impl<const D: usize> NeighborList<D> {
                         .filter(|a_j| (a_i - a_j.cast::<Real>()).norm_squared() < r2max)
                         .count();
                 });
-                *c = n - 1;
+                *c = n.saturating_sub(1);
             });
         accumulate(&mut self.offsets);
         let nnz = *self.offsets.last().unwrap_or(&0);
@@ -364,6 +365,15 @@ mod tests {
     fn list_equals_brute_force_in_2d_and_3d() {
         check(&random_positions::<2>(600, 1.0, 7), 0.09);
         check(&random_positions::<3>(500, 1.0, 11), 0.2);
+    }
+
+    /// A position that is not a number has no pairs (every distance to it fails the test) and
+    /// takes none from the others: the list is the brute-force one without it.
+    #[test]
+    fn a_non_finite_position_has_no_pairs() {
+        let mut positions = random_positions::<2>(600, 1.0, 7);
+        positions[42].y = Real::NAN;
+        check(&positions, 0.09);
     }
 
     #[test]

@@ -135,3 +135,98 @@ impl StepError {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::particles::lattice::build;
+
+    /// The still tank of [`crate::simulation::test_tank`] at Δx = 0.05 m, one step taken, with
+    /// `spoil` applied to its fluid particle `k` (of those in the middle of the water).
+    fn spoiled(spoil: impl Fn(&mut crate::particles::Particles<2>, usize)) -> (Simulation<2>, u64) {
+        let (geometry, params) = crate::simulation::test_tank(0.05);
+        let mut sim = Simulation::new(params, build(&geometry, 1000.0));
+        sim.step().expect("the still tank steps");
+        let p = &mut sim.particles;
+        let middle = Vector::<2>::new(0.5, 0.2);
+        let i = p
+            .fluid()
+            .min_by(|&a, &b| {
+                (p.position[a] - middle)
+                    .norm()
+                    .total_cmp(&(p.position[b] - middle).norm())
+            })
+            .expect("fluid");
+        let id = p.id[i];
+        spoil(p, i);
+        (sim, id)
+    }
+
+    /// A velocity that is not a number stops the next step at its blow-up guard (a NaN speed
+    /// counts as infinite) before anything is computed from it, and the particle is named first.
+    #[test]
+    fn a_non_finite_velocity_is_a_blow_up_naming_the_particle() {
+        let (mut sim, id) = spoiled(|p, i| p.velocity[i][0] = Real::NAN);
+        let e = sim.step().expect_err("a NaN velocity must stop the step");
+        assert!(
+            matches!(e, StepError::BlowUp { speed, .. } if speed == Real::INFINITY),
+            "{e}"
+        );
+        let named = sim.suspects(&e, 3);
+        assert_eq!((named[0].id, named[0].reason), (id, "non-finite"));
+    }
+
+    /// A pressure that is not a number (the warm start of the next solve) makes the solve fail
+    /// as non-finite, and the particle is named first.
+    #[test]
+    fn a_non_finite_pressure_stops_the_solve_naming_the_particle() {
+        let (mut sim, id) = spoiled(|p, i| p.pressure[i] = Real::NAN);
+        sim.params.on_solver_failure = crate::simulation::FailurePolicy::Stop;
+        let e = sim.step().expect_err("a NaN pressure must stop the step");
+        assert!(
+            matches!(
+                e,
+                StepError::PressureNotConverged {
+                    source: SolveError::NonFinite { .. },
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        assert!(e.likely_causes().contains("non-finite"));
+        let named = sim.suspects(&e, 3);
+        assert_eq!(named[0].reason, "non-finite", "{named:?}");
+        assert!(named.iter().any(|s| s.id == id), "{named:?}");
+    }
+
+    /// A fluid particle below the top of the walls and outside the domain has gone through a
+    /// wall: the step fails naming it, instead of removing it as spilled water.
+    #[test]
+    fn a_particle_through_a_wall_is_named() {
+        let (mut sim, id) = spoiled(|p, i| p.position[i] = Vector::<2>::new(-1.5, 0.2));
+        let e = sim
+            .step()
+            .expect_err("a particle outside the domain must stop the step");
+        assert!(
+            matches!(&e, StepError::ParticleLeftDomain { id: got, .. } if *got == id),
+            "{e}"
+        );
+        let named = sim.suspects(&e, 3);
+        assert_eq!((named[0].id, named[0].reason), (id, "left the domain"));
+        let (body, _) = named[0].nearest_body.expect("the tank is near");
+        assert_eq!(body, 0, "the nearest body is the tank");
+    }
+
+    /// A position that is not a number stops the step as a particle that left the domain.
+    #[test]
+    fn a_non_finite_position_is_named() {
+        let (mut sim, id) = spoiled(|p, i| p.position[i][1] = Real::NAN);
+        let e = sim.step().expect_err("a NaN position must stop the step");
+        assert!(
+            matches!(&e, StepError::ParticleLeftDomain { id: got, .. } if *got == id),
+            "{e}"
+        );
+        let named = sim.suspects(&e, 3);
+        assert_eq!(named[0].id, id, "{named:?}");
+    }
+}
