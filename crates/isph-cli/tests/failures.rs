@@ -72,7 +72,11 @@ fn a_blow_up_names_the_fastest_particles_and_the_time_step_settings() {
         e.contains("time.cfl") && e.contains("time.velocity_scale"),
         "{e}"
     );
-    assert!(e.contains("no checkpoint was written"), "{e}");
+    assert!(
+        e.contains("the last valid step, 0 (t = 0.000000 s), is in last_valid.vtu")
+            && e.contains("checkpoint_0000000000.isph holds step 0"),
+        "the initial state is kept: {e}"
+    );
     assert_flagged(&dir);
 }
 
@@ -108,8 +112,111 @@ fn a_failure_after_a_checkpoint_names_it_for_the_restart() {
     let e = format!("{:#}", run(&parse(&strict), &options).unwrap_err());
     assert!(e.contains("PPE solve did not converge"), "{e}");
     assert!(
-        e.contains("the newest checkpoint is") && e.contains("--restart"),
-        "{e}"
+        e.contains("(rebuilt by repeating 0 steps from")
+            && e.contains("checkpoint_0000000050.isph holds step 50")
+            && e.contains("--restart"),
+        "the checkpoint continued from is named: {e}"
     );
     assert_flagged(&dir);
+}
+
+/// The dam-break column of [`a_failure_keeps_its_last_valid_step_and_a_checkpoint_to_restart_from`]
+/// with a frame at every step (Δt is `dt_max` = 1 ms until the front is fast).
+fn fast_column() -> String {
+    r#"
+dimension = 2
+end_time = 0.5
+output_interval = 0.001
+[particles]
+spacing = 0.02
+[tank]
+min = [0.0, 0.0]
+max = [0.6, 0.6]
+[[fluid_region]]
+min = [0.0, 0.0]
+max = [0.2, 0.3]
+[time]
+velocity_scale = 0.04
+[output]
+checkpoint_interval = 0.03
+"#
+    .to_string()
+}
+
+/// A step that fails leaves the state before it: it is rebuilt by repeating the run from its
+/// newest checkpoint, written as `last_valid.vtu` (the frame the run wrote after that step,
+/// byte for byte), and checkpointed at the last restart point before the failure; a restart from
+/// there repeats the failure exactly.
+#[test]
+fn a_failure_keeps_its_last_valid_step_and_a_checkpoint_to_restart_from() {
+    // A velocity scale of 0.04 m/s puts the blow-up guard at 2 m/s, which the surge front of
+    // the 0.3 m column passes in its 96th step (t ≈ 0.095 s).
+    let dir = temp_dir("last-valid");
+    let case = parse(&fast_column());
+    let first = format!(
+        "{:#}",
+        run(&case, &RunOptions::new(&dir, Progress::Quiet)).unwrap_err()
+    );
+    assert!(first.contains("blow-up limit"), "{first}");
+    let step = |text: &str| -> usize {
+        let at = text
+            .find("the last valid step, ")
+            .expect("the last valid step is named")
+            + 21;
+        text[at..]
+            .split(' ')
+            .next()
+            .unwrap()
+            .trim_end_matches(',')
+            .parse()
+            .unwrap()
+    };
+    let last = step(&first);
+    assert!(
+        last > 50,
+        "the failure comes after the first checkpoint: {first}"
+    );
+    assert!(
+        first.contains(&format!("repeating {} steps from", last - 50))
+            && first.contains("checkpoint_0000000050.isph holds step 50"),
+        "{first}"
+    );
+    // The run wrote a frame after every step; its last is the last valid step.
+    let pvd = std::fs::read_to_string(dir.join("particles.pvd")).unwrap();
+    let newest = pvd
+        .lines()
+        .filter_map(|l| l.split("file=\"").nth(1))
+        .filter_map(|f| f.split('"').next())
+        .last()
+        .expect("frames listed")
+        .to_string();
+    assert_eq!(newest, format!("particles_{last:05}.vtu"), "a frame a step");
+    assert_eq!(
+        std::fs::read(dir.join("last_valid.vtu")).unwrap(),
+        std::fs::read(dir.join(&newest)).unwrap(),
+        "last_valid.vtu is the state after the last valid step"
+    );
+    let tables: Vec<Vec<u8>> = ["diagnostics.csv", "probes.csv"]
+        .iter()
+        .map(|f| std::fs::read(dir.join(f)).unwrap())
+        .collect();
+    // Continued from the checkpoint named, the run fails again in the same step, and its
+    // tables are the first run's.
+    let options = RunOptions {
+        restart: Some(isph_cli::checkpoint::locate(&dir).unwrap()),
+        ..RunOptions::new(&dir, Progress::Quiet)
+    };
+    let again = format!("{:#}", run(&case, &options).unwrap_err());
+    assert_eq!(step(&again), last, "{again}");
+    assert!(
+        again.contains(&format!("repeating {} steps", last - 50)),
+        "{again}"
+    );
+    for (f, before) in ["diagnostics.csv", "probes.csv"].iter().zip(&tables) {
+        assert_eq!(&std::fs::read(dir.join(f)).unwrap(), before, "{f}");
+    }
+    assert_eq!(
+        std::fs::read(dir.join("last_valid.vtu")).unwrap(),
+        std::fs::read(dir.join(&newest)).unwrap()
+    );
 }

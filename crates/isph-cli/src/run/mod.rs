@@ -3,6 +3,9 @@
 
 use crate::case::LoadedCase;
 use crate::checkpoint::{self, CheckpointFile, LoopState};
+use failure::{Rebuild, RestartMark};
+
+mod failure;
 use crate::output::csv::RowFile;
 use crate::output::plot::{line_chart, Series, Style};
 use crate::output::vtk::{write_vtu, PointArray, PvdCollection};
@@ -169,6 +172,7 @@ fn earlier_run_files(dir: &Path) -> Result<Vec<PathBuf>> {
                     | "bodies.csv"
                     | "particles.pvd"
                     | "failed.vtu"
+                    | failure::LAST_VALID
                     | checkpoint::FOLDER
             ) || (name.starts_with("particles_") && name.ends_with(".vtu"))
                 || [
@@ -276,6 +280,7 @@ impl Outputs {
                 let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
                 let stale = name.as_deref().is_some_and(|n| {
                     n == "failed.vtu"
+                        || n == failure::LAST_VALID
                         || n.strip_prefix("particles_")
                             .and_then(|n| n.strip_suffix(".vtu"))
                             .and_then(|k| k.parse::<usize>().ok())
@@ -469,6 +474,11 @@ impl Outputs {
     }
 
     /// Bytes of whole rows in `probes.csv`, `diagnostics.csv` and `bodies.csv`.
+    /// The frames `particles.pvd` lists (none without VTK output).
+    fn pvd_frames(&self) -> &[(Real, String)] {
+        self.pvd.as_ref().map_or(&[], |p| p.frames())
+    }
+
     fn csv_lengths(&self) -> [Option<u64>; 3] {
         [
             Some(self.probes.len()),
@@ -537,75 +547,6 @@ impl Reporter {
             bar.finish_and_clear();
         }
     }
-}
-
-/// Particles named in a failure's message (and flagged in `failed.vtu`).
-const SUSPECTS_NAMED: usize = 5;
-
-/// The message of a failed step: what happened, at which step and time, the particles it
-/// points at, the likely causes and settings, and what was kept. Writes `failed.vtu` (the
-/// state at the failure, the named particles flagged `suspect = 1`).
-fn explain_failure(
-    sim: &Simulation<2>,
-    e: &isph::simulation::StepError,
-    out: &Outputs,
-    checkpoints: &Path,
-    loaded: &LoadedCase,
-    summary: &RunSummary,
-    options: &RunOptions,
-) -> String {
-    let suspects = sim.suspects(e, SUSPECTS_NAMED);
-    let mut text = format!(
-        "the run stopped in step {}: {e}\nparticles involved:",
-        sim.steps + 1
-    );
-    for s in &suspects {
-        let body = s.nearest_body.map_or(String::new(), |(b, d)| {
-            format!(", {:.3} m from {}", d, sim.bodies.list[b].name)
-        });
-        let _ = write!(
-            text,
-            "\n  id {} ({:?}, {}): at ({:.4}, {:.4}) m, velocity ({:.3}, {:.3}) m/s, pressure {:.1} Pa{body}",
-            s.id,
-            s.kind,
-            s.reason,
-            s.position[0],
-            s.position[1],
-            s.velocity[0],
-            s.velocity[1],
-            s.pressure
-        );
-    }
-    let _ = write!(text, "\nlikely causes: {}", e.likely_causes());
-    let flagged: Vec<usize> = suspects.iter().map(|s| s.index).collect();
-    let saved = match out.write_vtk(sim, "failed.vtu", Some(&flagged)) {
-        Ok(()) => {
-            "the state at the failure is in failed.vtu (the particles above have suspect = 1)"
-                .to_string()
-        }
-        Err(w) => format!("the state at the failure could not be written ({w:#})"),
-    };
-    let _ = write!(
-        text,
-        "\noutputs up to t = {:.6} s are kept in {}; {saved}",
-        summary.probe_rows.last().map_or(0.0, |r| r.0),
-        options.out_dir.display()
-    );
-    match checkpoint::list(checkpoints).ok().and_then(|mut l| l.pop()) {
-        Some((step, path)) => {
-            let _ = write!(
-                text,
-                "\nthe newest checkpoint is {} (step {step}): `isph run {} --restart {}` continues from it; [time], [solver] and [output] settings may be changed for it",
-                path.display(),
-                loaded.file.display(),
-                options.out_dir.display()
-            );
-        }
-        None => text.push_str(
-            "\nno checkpoint was written (set output.checkpoint_interval to be able to restart before a failure)",
-        ),
-    }
-    text
 }
 
 /// A run stopped by SIGINT or SIGTERM after writing a checkpoint and its end-of-run products
@@ -726,6 +667,15 @@ pub fn run_until(
     )?;
     if resumed.is_none() {
         out.frame(&sim, &resolved.scene.probes, &mut summary)?;
+    } else {
+        // Checkpoints after the one continued from belong to the run it replaces.
+        for (step, path) in checkpoint::list(&options.out_dir.join(checkpoint::FOLDER))? {
+            if step > sim.steps {
+                std::fs::remove_file(&path).with_context(|| {
+                    format!("cannot delete {} of the replaced run", path.display())
+                })?;
+            }
+        }
     }
     let end = case.end_time;
     let interval = resolved.output_interval;
@@ -747,15 +697,26 @@ pub fn run_until(
     let start = Instant::now();
     let earlier_wall = summary.wall_seconds;
     let mut stopping = false;
+    let first_step = sim.steps;
+    let mut mark = RestartMark::now(&sim, &out, &summary, next_output, plan.next);
+    let mut rebuild_from = options.restart.clone();
     while sim.time < end - tiny {
+        let last_valid = (sim.steps, sim.time);
         let report = match sim.step() {
             Ok(r) => r,
             Err(e) => {
                 reporter.finish();
-                anyhow::bail!(
-                    "{}",
-                    explain_failure(&sim, &e, &out, &plan.dir, loaded, &summary, options)
-                );
+                let rebuild = Rebuild {
+                    from: rebuild_from,
+                    mark: &mark,
+                    last_valid,
+                    wall_per_step: start.elapsed().as_secs_f64()
+                        / (last_valid.0 + 1 - first_step) as Real,
+                    pvd_frames: out.pvd_frames().to_vec(),
+                    keep: plan.keep,
+                };
+                let text = failure::explain(sim, &e, &out, loaded, &summary, options, rebuild);
+                anyhow::bail!("{text}");
             }
         };
         if !report.ppe_converged {
@@ -785,31 +746,24 @@ pub fn run_until(
                 sim.time, sim.params.reorder_interval
             );
         }
-        if (stopping || plan.due(sim.time, tiny)) && sim.at_restart_point() {
+        if sim.at_restart_point() {
             summary.wall_seconds = earlier_wall + start.elapsed().as_secs_f64();
-            plan.written(sim.time, tiny);
-            let loop_state = LoopState {
-                next_output,
-                frame: out.frame,
-                next_checkpoint: plan.next,
-                unconverged_steps: summary.unconverged_steps,
-                wall_seconds: summary.wall_seconds,
-                csv_lengths: out.csv_lengths(),
-                pvd_frames: out
-                    .pvd
-                    .as_ref()
-                    .map_or_else(Vec::new, |p| p.frames().to_vec()),
-                probe_rows: summary.probe_rows.clone(),
-                body_rows: summary.body_rows.clone(),
-            };
-            let state = sim.checkpoint().expect("at a restart point");
+            let due = stopping || plan.due(sim.time, tiny);
+            if due {
+                plan.written(sim.time, tiny);
+            }
+            mark = RestartMark::now(&sim, &out, &summary, next_output, plan.next);
+            if !due {
+                continue;
+            }
             let file = CheckpointFile {
                 isph_version: env!("CARGO_PKG_VERSION").to_string(),
                 case: case.resolved_toml(),
-                run: loop_state,
-                simulation: state,
+                run: mark.loop_state(&summary, out.pvd_frames()),
+                simulation: sim.checkpoint().expect("at a restart point"),
             };
             let written = checkpoint::write(&plan.dir, &file, plan.keep)?;
+            rebuild_from = Some(written.clone());
             if stopping {
                 summary.steps = sim.steps;
                 write_front_comparisons(loaded, &options.out_dir, &summary)?;
