@@ -185,9 +185,9 @@ fn a_failure_keeps_its_last_valid_step_and_a_checkpoint_to_restart_from() {
     let pvd = std::fs::read_to_string(dir.join("particles.pvd")).unwrap();
     let newest = pvd
         .lines()
+        .rev()
         .filter_map(|l| l.split("file=\"").nth(1))
-        .filter_map(|f| f.split('"').next())
-        .last()
+        .find_map(|f| f.split('"').next())
         .expect("frames listed")
         .to_string();
     assert_eq!(newest, format!("particles_{last:05}.vtu"), "a frame a step");
