@@ -562,7 +562,50 @@ pub fn warnings(loaded: &LoadedCase) -> Vec<String> {
             }
         }
     }
+    if let Some(w) = relaxation_warning(c, g) {
+        out.push(w);
+    }
     out
+}
+
+/// Smallest relaxation time of the density term, in units of the gravity time `√(h/g)` of a
+/// smoothing length, below which a case with a body or a wavemaker is warned: a heeled box in
+/// still water gained 16 J/m in 3 s at 0.049 and 0.04 J/m at 0.11 (record 0041).
+pub const MIN_RELAXATION_GRAVITY_TIMES: Real = 0.1;
+
+/// The warning for a case with structures or a wavemaker whose relaxed source (eq. 6.1b) has
+/// `τ = c_τ h/u_ref` under [`MIN_RELAXATION_GRAVITY_TIMES`] `√(h/g)`: usually the default
+/// velocity scale `2√(gH)` of a dam break, too fast for waves and bodies.
+fn relaxation_warning(c: &crate::case::Case, g: Real) -> Option<String> {
+    let isph::pressure::source::Source::Relaxed { time } = c.method.source() else {
+        return None;
+    };
+    if (c.wavemaker.is_none() && c.structure.is_empty()) || g <= 0.0 {
+        return None;
+    }
+    let h = c.particles.smoothing_ratio * c.particles.spacing;
+    let u_ref = c
+        .time
+        .velocity_scale
+        .unwrap_or_else(|| c.default_velocity_scale());
+    let tau = time * h / u_ref;
+    let ratio = tau * (g / h).sqrt();
+    if ratio >= MIN_RELAXATION_GRAVITY_TIMES {
+        return None;
+    }
+    let depth = c.depth_scale();
+    Some(format!(
+        "time.velocity_scale: u_ref = {:.2} m/s{} makes the density term's relaxation time τ = c_τ h/u_ref = {:.2} ms, {:.3} √(h/g); below {MIN_RELAXATION_GRAVITY_TIMES} bodies and walls in slow flows stir up the water (record 0041): set time.velocity_scale to about √(g d) = {:.2} m/s for waves and bodies",
+        u_ref,
+        if c.time.velocity_scale.is_none() {
+            " (the default 2√(gH), a dam break's front speed)"
+        } else {
+            ""
+        },
+        1e3 * tau,
+        ratio,
+        (g * depth).sqrt()
+    ))
 }
 
 /// Particles above which `isph check` prints the geometric estimate instead of building the
@@ -804,7 +847,30 @@ fn check_shifting(
 
 #[cfg(test)]
 mod tests {
-    use super::num;
+    use super::{num, warnings};
+
+    fn warned(extra: &str) -> Vec<String> {
+        let text = format!(
+            "dimension = 2\nend_time = 1.0\n[particles]\nspacing = 0.02\n[tank]\nmin = [0.0, 0.0]\nmax = [3.0, 0.8]\n[[fluid_region]]\nmin = [0.0, 0.0]\nmax = [3.0, 0.5]\n[[structure]]\nname = \"box\"\nrectangle = {{ min = [1.4, 0.4], max = [1.7, 0.6] }}\n{extra}"
+        );
+        let loaded = crate::case::parse(&text, std::path::Path::new("w.toml"), "w")
+            .unwrap_or_else(|e| panic!("{e}"));
+        warnings(&loaded)
+    }
+
+    /// A body in a case left at the dam-break velocity scale (2√(gH) = 4.4 m/s at 0.5 m depth:
+    /// τ = 0.049 √(h/g)) is warned, naming the setting and the value to try; at √(g d) it is not.
+    #[test]
+    fn a_body_at_the_dam_break_velocity_scale_is_warned() {
+        let w = warned("");
+        assert!(
+            w.iter().any(|m| m.starts_with("time.velocity_scale")
+                && m.contains("0.049 √(h/g)")
+                && m.contains("2.21 m/s")),
+            "{w:?}"
+        );
+        assert!(warned("[time]\nvelocity_scale = 2.0\n").is_empty());
+    }
 
     #[test]
     fn numbers_in_messages_are_short() {
