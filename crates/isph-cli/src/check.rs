@@ -268,6 +268,9 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
     match m.source() {
         Source::Mixed { alpha } => in_range("method.source.mixed.alpha", alpha, 0.0, 1.0)?,
         Source::Relaxed { time } => in_range("method.source.relaxed.time", time, 0.01, 100.0)?,
+        Source::GravityRelaxed { time } => {
+            in_range("method.source.gravity_relaxed.time", time, 0.01, 100.0)?
+        }
         Source::DivergenceFree | Source::DensityInvariant => {}
     }
     // Below 0.01 the particle-scale pressure mode is nearly free and the solve stalls (at 0 it

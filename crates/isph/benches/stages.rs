@@ -497,7 +497,11 @@ criterion_group! {
 }
 criterion_main!(benches);
 
-/// The time unit `h/u_ref` [s] of the relaxed source.
-fn time_unit(params: &Params<2>) -> f64 {
-    params.smoothing_length / params.time_step.velocity_scale
+/// The time units of the relaxed sources.
+fn time_unit(params: &Params<2>) -> isph::pressure::source::TimeUnits {
+    isph::pressure::source::TimeUnits::new(
+        params.smoothing_length,
+        params.time_step.velocity_scale,
+        params.gravity.norm(),
+    )
 }

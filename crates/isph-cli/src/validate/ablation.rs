@@ -452,7 +452,13 @@ mod tests {
         let sweep = alpha_sweep();
         assert_eq!(sweep[0].method.source(), Source::DivergenceFree);
         assert_eq!(sweep[6].method.source(), Source::DensityInvariant);
-        assert_eq!(sweep[2].method.source().alpha(1.0, 1.0), 0.05);
+        assert_eq!(
+            sweep[2]
+                .method
+                .source()
+                .alpha(1.0, isph::pressure::source::TimeUnits::new(1.0, 1.0, 9.81)),
+            0.05
+        );
         let paper = &c[8].method;
         assert_eq!(paper.source(), Source::Mixed { alpha: 0.05 });
         assert_ne!(paper.source(), c[6].method.source());

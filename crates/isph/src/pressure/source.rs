@@ -24,6 +24,38 @@ pub enum Source {
         /// `c_τ`, the relaxation time in units of `h/u_ref` [-] (0.447).
         time: Real,
     },
+    /// Mixed source whose relaxation time follows gravity instead of the velocity scale:
+    /// `α = min(1, (Δt/τ)²)`, `τ = c_g √(h/|g|)` (theory.md eq. 6.1c).
+    GravityRelaxed {
+        /// `c_g`, the relaxation time in units of `√(h/|g|)` [-].
+        time: Real,
+    },
+}
+
+/// The time units a relaxation time is given in \[s\].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TimeUnits {
+    /// `h/u_ref`: the time a particle at the velocity scale takes to cross a smoothing length
+    /// \[s\] ([`Source::Relaxed`]).
+    pub crossing: Real,
+    /// `√(h/|g|)`: the time in which gravity moves water from rest by about a smoothing length
+    /// \[s\] ([`Source::GravityRelaxed`]).
+    pub gravity: Real,
+}
+
+impl TimeUnits {
+    /// The units of smoothing length `h` \[m\], velocity scale `u_ref` \[m/s\] and gravity
+    /// `|g|` \[m/s²\] (a case without gravity has no gravity unit: infinite).
+    pub fn new(h: Real, u_ref: Real, g: Real) -> Self {
+        Self {
+            crossing: h / u_ref,
+            gravity: if g > 0.0 {
+                (h / g).sqrt()
+            } else {
+                Real::INFINITY
+            },
+        }
+    }
 }
 
 /// `c_τ` of the default [`Source::Relaxed`]: `0.1/√0.05`, so that at the CFL step of a slow
@@ -41,30 +73,31 @@ impl Default for Source {
 
 impl Source {
     /// The density-invariance weight `α` [-] of this formulation at step `dt` \[s\], with the
-    /// time unit `h/u_ref` \[s\] of [`Source::Relaxed`].
-    pub fn alpha(&self, dt: Real, time_unit: Real) -> Real {
+    /// time units `units` of the relaxed sources.
+    pub fn alpha(&self, dt: Real, units: TimeUnits) -> Real {
         match *self {
             Source::DivergenceFree => 0.0,
             Source::DensityInvariant => 1.0,
             Source::Mixed { alpha } => alpha,
-            Source::Relaxed { time } => (dt / (time * time_unit)).powi(2).min(1.0),
+            Source::Relaxed { time } => (dt / (time * units.crossing)).powi(2).min(1.0),
+            Source::GravityRelaxed { time } => (dt / (time * units.gravity)).powi(2).min(1.0),
         }
     }
 
     /// Turns the velocity divergence `values[i] = (∇·u*)_i` [s⁻¹] into the source
     /// `values[i] = α (ρ0 − ρ*_i)/(ρ0 Δt²) + (1 − α) (∇·u*)_i / Δt` [s⁻²] (theory.md eqs. 6.1,
-    /// 6.1b), with `α` from [`Source::alpha`] at `dt` and `time_unit` \[s\] and the predicted
+    /// 6.1b–c), with `α` from [`Source::alpha`] at `dt` and `units` and the predicted
     /// density `density` [kg m⁻³]. In place: the divergence is not needed after it, and one
     /// array less is 8 bytes a particle.
     pub fn evaluate(
         &self,
         dt: Real,
-        time_unit: Real,
+        units: TimeUnits,
         rho0: Real,
         density: &[Real],
         values: &mut [Real],
     ) {
-        let alpha = self.alpha(dt, time_unit);
+        let alpha = self.alpha(dt, units);
         values
             .par_iter_mut()
             .zip(density.par_iter())
@@ -82,12 +115,14 @@ mod tests {
     /// density-invariant term `α (ρ0 − ρ*)/(ρ0 Δt²)` does not change when the step halves.
     #[test]
     fn relaxed_density_term_does_not_grow_as_the_step_shrinks() {
-        let (unit, rho0) = (0.012 / 2.0, 1000.0);
+        let (h, u_ref, rho0) = (0.012, 2.0, 1000.0);
+        let units = TimeUnits::new(h, u_ref, 9.81);
+        let unit = units.crossing;
         let relaxed = Source::default();
-        assert!((relaxed.alpha(0.1 * unit, unit) - 0.05).abs() < 1e-12);
+        assert!((relaxed.alpha(0.1 * unit, units) - 0.05).abs() < 1e-12);
         let term = |source: Source, dt: Real| {
             let mut b = [0.0];
-            source.evaluate(dt, unit, rho0, &[1001.0], &mut b);
+            source.evaluate(dt, units, rho0, &[1001.0], &mut b);
             b[0]
         };
         let dt = 0.1 * unit;
@@ -97,6 +132,21 @@ mod tests {
         assert!((term(paper, dt) / big - 1.0).abs() < 1e-12);
         assert!((term(paper, 0.5 * dt) / term(paper, dt) - 4.0).abs() < 1e-12);
         // Capped at the density-invariant source.
-        assert_eq!(relaxed.alpha(10.0 * unit, unit), 1.0);
+        assert_eq!(relaxed.alpha(10.0 * unit, units), 1.0);
+    }
+
+    /// The gravity-relaxed weight does not see the velocity scale: the same α for any `u_ref`,
+    /// `(Δt/(c_g √(h/g)))²`.
+    #[test]
+    fn gravity_relaxed_weight_ignores_the_velocity_scale() {
+        let source = Source::GravityRelaxed { time: 0.2 };
+        let (h, g, dt): (Real, Real, Real) = (0.024, 9.81, 1e-3);
+        let expected = (dt / (0.2 * (h / g).sqrt())).powi(2);
+        for u_ref in [1.0, 2.0, 4.43] {
+            let a = source.alpha(dt, TimeUnits::new(h, u_ref, g));
+            assert!((a - expected).abs() < 1e-15, "u_ref {u_ref}: {a}");
+        }
+        // Without gravity there is no density term.
+        assert_eq!(source.alpha(dt, TimeUnits::new(h, 2.0, 0.0)), 0.0);
     }
 }

@@ -9,6 +9,7 @@ use crate::math::{max_by, sum_by, Real, Vector};
 use crate::pressure::assemble::AssemblyParams;
 use crate::pressure::projection::{ExactParams, Projection};
 use crate::pressure::solve::{SolveError, SolveInfo};
+use crate::pressure::source::TimeUnits;
 use crate::simulation::energy::EnergyLedger;
 use crate::sph::operators::{self, Correction, DensityField, Divergence, Gradient};
 use rayon::prelude::*;
@@ -239,7 +240,11 @@ impl<const D: usize> Simulation<D> {
                 div[i].abs()
             }
         });
-        let time_unit = self.kernel.smoothing_length() / self.params.time_step.velocity_scale;
+        let units = TimeUnits::new(
+            self.kernel.smoothing_length(),
+            self.params.time_step.velocity_scale,
+            self.params.gravity.norm(),
+        );
         // The exact projection's boundary rows impose `D u^{n+1} = 0` (eq. 6.7): their source
         // is the divergence part alone.
         let rows = if exact { fluid } else { 0..n };
@@ -248,7 +253,7 @@ impl<const D: usize> Simulation<D> {
         }
         self.params.method.source.evaluate(
             dt,
-            time_unit,
+            units,
             self.params.rest_density,
             &p.density[rows.clone()],
             &mut div[rows],
