@@ -596,9 +596,10 @@ fn relaxation_warning(c: &crate::case::Case, g: Real) -> Option<String> {
     if ratio >= MIN_RELAXATION_GRAVITY_TIMES {
         return None;
     }
-    let depth = c.depth_scale();
+    // The largest velocity scale that keeps τ at the bound.
+    let u_max = time * h / (MIN_RELAXATION_GRAVITY_TIMES * (h / g).sqrt());
     Some(format!(
-        "time.velocity_scale: u_ref = {:.2} m/s{} makes the density term's relaxation time τ = c_τ h/u_ref = {:.2} ms, {:.3} √(h/g); below {MIN_RELAXATION_GRAVITY_TIMES} bodies and walls in slow flows stir up the water (record 0041): set time.velocity_scale to about √(g d) = {:.2} m/s for waves and bodies",
+        "time.velocity_scale: u_ref = {:.2} m/s{} makes the density term's relaxation time τ = c_τ h/u_ref = {:.2} ms, {:.3} √(h/g); below {MIN_RELAXATION_GRAVITY_TIMES} bodies and walls in slow flows stir up the water (record 0041): give a velocity scale of at most {:.2} m/s if the flow stays well below it, or method.source = {{ gravity_relaxed = {{ time = 0.2 }} }}, whose relaxation time does not depend on it",
         u_ref,
         if c.time.velocity_scale.is_none() {
             " (the default 2√(gH), a dam break's front speed)"
@@ -607,7 +608,7 @@ fn relaxation_warning(c: &crate::case::Case, g: Real) -> Option<String> {
         },
         1e3 * tau,
         ratio,
-        (g * depth).sqrt()
+        u_max
     ))
 }
 
@@ -862,14 +863,16 @@ mod tests {
     }
 
     /// A body in a case left at the dam-break velocity scale (2√(gH) = 4.4 m/s at 0.5 m depth:
-    /// τ = 0.049 √(h/g)) is warned, naming the setting and the value to try; at √(g d) it is not.
+    /// τ = 0.049 √(h/g)) is warned, naming the setting, the largest velocity scale that keeps τ
+    /// at 0.1 √(h/g) and the gravity-relaxed source; at 2 m/s it is not.
     #[test]
     fn a_body_at_the_dam_break_velocity_scale_is_warned() {
         let w = warned("");
         assert!(
             w.iter().any(|m| m.starts_with("time.velocity_scale")
                 && m.contains("0.049 √(h/g)")
-                && m.contains("2.21 m/s")),
+                && m.contains("at most 2.17 m/s")
+                && m.contains("gravity_relaxed")),
             "{w:?}"
         );
         assert!(warned("[time]\nvelocity_scale = 2.0\n").is_empty());
