@@ -1,17 +1,17 @@
 //! The run loop: steps a case to its end time and writes its outputs (VTK frames and `.pvd`,
 //! `probes.csv`, `diagnostics.csv`, `case.resolved.toml`, front plots), with progress reporting.
 
+mod failure;
+
 use crate::case::LoadedCase;
 use crate::checkpoint::{self, CheckpointFile, LoopState};
-use failure::{Rebuild, RestartMark};
-
-mod failure;
 use crate::output::csv::RowFile;
 use crate::output::plot::{line_chart, Series, Style};
 use crate::output::vtk::{write_vtu, PointArray, PvdCollection};
 use crate::output::{write_atomically, Durability};
 use crate::reference;
 use anyhow::{Context, Result};
+use failure::{Rebuild, RestartMark};
 use indicatif::{ProgressBar, ProgressStyle};
 use isph::math::Real;
 use isph::probes::Probe;
