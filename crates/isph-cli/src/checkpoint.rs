@@ -21,7 +21,7 @@ pub const MAGIC: &[u8; 16] = b"isph checkpoint\n";
 
 /// Version of the payload's layout; raised whenever [`CheckpointFile`] or anything it holds
 /// changes, so that an older file is refused rather than misread.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 /// The folder of a run's checkpoints, under its output folder.
 pub const FOLDER: &str = "checkpoints";

@@ -129,6 +129,87 @@ fn heeled_box_with_fitted_walls_carries_its_buoyancy() {
     );
 }
 
+/// The load quadrature alone (eqs. 12.2–12.2b), without the flow: the exact hydrostatic pressure
+/// below a level is set on every particle of a heeled rectangle and of the rounded-bilge section
+/// (fitted walls, Δx = 0.02 m), and the load is measured at once. Its force and moment about the
+/// centre must be those of the displaced water, computed exactly for the pose
+/// (`bodies::hydrostatics::submerged`). The moment of a heeled section is the small difference of
+/// large pressure moments (0.76 N m/m against ρ g A B/2 ≈ 40 N m/m for the rectangle), so it shows
+/// where on the surface each piece's pressure acts: with one point per particle, which put a
+/// corner's two pieces at the corner, the rectangle read +6 to +8 %. Tolerance 1.5 % of the moment:
+/// measured −0.7 % to +0.4 % (the pieces that straddle the water line carry a linear pressure that
+/// goes negative above it); the force within 0.1 %.
+#[test]
+fn hydrostatic_loads_on_heeled_sections_are_exact_for_the_pieces() {
+    use isph::bodies::hydrostatics::submerged;
+    let bilge: Vec<(Real, Real)> = vec![
+        (-0.2, 0.148),
+        (-0.2, -0.0568),
+        (-0.1987, -0.0682),
+        (-0.1949, -0.079),
+        (-0.1888, -0.0887),
+        (-0.1807, -0.0968),
+        (-0.171, -0.1029),
+        (-0.1602, -0.1067),
+        (-0.1488, -0.108),
+        (0.1488, -0.108),
+        (0.1602, -0.1067),
+        (0.171, -0.1029),
+        (0.1807, -0.0968),
+        (0.1888, -0.0887),
+        (0.1949, -0.079),
+        (0.1987, -0.0682),
+        (0.2, -0.0568),
+        (0.2, 0.148),
+    ];
+    let rectangle = vec![(-0.15, -0.1), (0.15, -0.1), (0.15, 0.1), (-0.15, 0.1)];
+    let level = 0.39;
+    for (shape, centre, angles) in [
+        (&rectangle, Vector::<2>::new(0.6037, 0.4), [0.05, 0.1, 0.2]),
+        (&bilge, Vector::<2>::new(0.6037, 0.308), [0.05, 0.1, 0.2]),
+    ] {
+        for theta in angles {
+            let (c, s) = (Real::cos(theta), Real::sin(theta));
+            let vertices: Vec<Vector<2>> = shape
+                .iter()
+                .map(|&(x, z)| centre + Vector::<2>::new(c * x - s * z, s * x + c * z))
+                .collect();
+            let list: Vec<String> = vertices
+                .iter()
+                .map(|v| format!("[{}, {}]", v.x, v.y))
+                .collect();
+            let structure = format!(
+                "[[structure]]\nname = \"b\"\npolygon = [{}]\nlayout = \"fitted\"\nreference_point = [{}, {}]\n",
+                list.join(", "),
+                centre.x,
+                centre.y
+            );
+            let loaded = parse(&still_tank(&structure), Path::new("heeled.toml"));
+            let (mut sim, _) = loaded.case.simulation().unwrap();
+            let p = &mut sim.particles;
+            let wet: Vec<bool> = p.position.iter().map(|r| r.y < level).collect();
+            for (pressure, r) in p.pressure.iter_mut().zip(&p.position) {
+                *pressure = (RHO * G * (level - r.y)).max(0.0);
+            }
+            sim.bodies
+                .measure_loads(&sim.particles, &wet, RHO, Vector::<2>::new(0.0, -G));
+            let load = sim.bodies.list[1].load;
+            let (area, centroid) = submerged(&vertices, level).unwrap();
+            let (force, moment) = (RHO * G * area, RHO * G * area * (centroid.x - centre.x));
+            assert!(
+                (load.force[1] / force - 1.0).abs() < 1e-3,
+                "θ = {theta}: buoyancy {} vs {force}",
+                load.force[1]
+            );
+            assert!(
+                (load.moment / moment - 1.0).abs() < 0.015,
+                "θ = {theta}: moment {} vs {moment}",
+                load.moment
+            );
+        }
+    }
+}
+
 #[test]
 fn paddle_at_rest_feels_the_hydrostatic_force() {
     let loaded = parse(

@@ -23,7 +23,7 @@
 pub mod hydrostatics;
 pub mod motion;
 
-use crate::math::{sum_by, Real, Vector};
+use crate::math::{sum_by, Matrix, Real, Vector};
 use crate::particles::solids::Shape;
 use crate::particles::Particles;
 use rayon::prelude::*;
@@ -352,6 +352,17 @@ pub fn rotate<const D: usize>(v: &Vector<D>, angle: Real) -> Vector<D> {
     r
 }
 
+/// `R(θ)` as a matrix: the rotation in the plane of axes 0 and `D − 1`.
+fn rotation_matrix<const D: usize>(angle: Real) -> Matrix<D> {
+    let (s, c) = angle.sin_cos();
+    let mut r = Matrix::<D>::identity();
+    r[(0, 0)] = c;
+    r[(0, D - 1)] = -s;
+    r[(D - 1, 0)] = s;
+    r[(D - 1, D - 1)] = c;
+    r
+}
+
 /// `J v = (−v_z, v_x)` in the plane of axes 0 and `D − 1` (zero elsewhere).
 fn quarter_turn<const D: usize>(v: &Vector<D>) -> Vector<D> {
     let mut r = Vector::<D>::zeros();
@@ -521,15 +532,19 @@ impl<const D: usize> Bodies<D> {
     }
 
     /// Pressure force and moment on every body from its wall particles at `r*` (docs/theory.md §12.2;
-    /// eq. 12.2): `F = −Σ_w P_w^s ΔA_w n_w`, `M = Σ_w (r_w^s − c) × (−P_w^s ΔA_w n_w)`, with `c`
-    /// the body's reference point at `t^{n+1}`. Viscous stress is not included.
+    /// eqs. 12.2, 12.2b): `F = Σ_w F_w`, `M = Σ_w [(r_w − c) × F_w + M_w]`, with `c` the body's
+    /// reference point at `t^{n+1}` and, for the surface pieces each wall particle stands for
+    /// ([`crate::particles::surface::SurfaceMoments`], turned with the body),
+    /// `F_w = −P_w ΔA_w n_w − ρ0 T_w (g − U̇_w)`, `M_w = −P_w q_w − ρ0 (g − U̇_w)·Q_w`.
+    /// Viscous stress is not included.
     ///
-    /// A wall particle sits Δx/2 inside the solid, so its pressure is carried to the surface
-    /// element it stands for, `r_w^s = r_w + o_w`, `P_w^s = P_w + ρ0 (g − U̇_w)·o_w`, with
-    /// `o_w = (Δx/2) ΔA_w n_w / Δx^(D−1)` (half a spacing towards each face it covers; exact for
-    /// hydrostatics on lattice-aligned faces). Without it the bottom of a floating box would
-    /// read the pressure half a spacing shallower than its face. Dry wall particles (`wet`
-    /// false: no fluid neighbour, `P = 0` by eq. 6.3) carry no load, and the negative
+    /// A wall particle sits Δx/2 inside the solid, so its pressure is carried to the centre of
+    /// each piece of surface it stands for, `P_k = P_w + ρ0 (g − U̇_w)·d_k`, the wall's momentum
+    /// balance (eq. 6.5): the load is then exact for hydrostatics on any polygon whose pieces tile
+    /// its edges. Without it the bottom of a floating box would read the pressure half a
+    /// spacing shallower than its face, and a corner's pieces would act at the corner. Dry wall
+    /// particles (`wet` false: no fluid neighbour, `P = 0` by eq. 6.3) carry no load, nor do
+    /// those whose pieces cancel (`ΔA_w = 0`, inside a plate one cell thick), and the negative
     /// extrapolated pressure of waterline wall particles counts as 0.
     pub fn measure_loads(
         &mut self,
@@ -537,19 +552,16 @@ impl<const D: usize> Bodies<D> {
         wet: &[bool],
         rest_density: Real,
         gravity: Vector<D>,
-        spacing: Real,
     ) {
         let n_wall = particles.walls().len();
-        let scale = 0.5 * spacing / spacing.powi(D as i32 - 1);
         let p = particles;
         for (k, body) in self.list.iter_mut().enumerate() {
             let c = body.origin + body.next.offset;
-            let element = |i: usize| -> Option<(Vector<D>, Vector<D>)> {
+            let turn = rotation_matrix::<D>(body.next.angle);
+            let element = |i: usize| -> Option<(Vector<D>, Real)> {
                 if p.body[i] as usize != k || p.area[i] == 0.0 || !wet[i] {
                     return None;
                 }
-                let s = p.normal[i] * p.area[i];
-                let o = s * scale;
                 // A waterline wall particle (flagged free surface) takes its pressure by
                 // hydrostatic extrapolation from the fluid (eq. 6.5), which turns negative above
                 // the water: counted as 0 (suction is kept on submerged walls).
@@ -558,14 +570,19 @@ impl<const D: usize> Bodies<D> {
                 } else {
                     p.pressure[i]
                 };
-                let face = p_w + rest_density * (gravity - p.acceleration[i]).dot(&o);
-                Some((p.position_star[i] + o - c, -s * face))
+                let (f, m) = p.surface[i].rotated(&turn).load(
+                    &(p.normal[i] * p.area[i]),
+                    p_w,
+                    rest_density,
+                    &(gravity - p.acceleration[i]),
+                );
+                Some((f, cross(&(p.position_star[i] - c), &f) + m))
             };
             let mut force = Vector::<D>::zeros();
             for d in 0..D {
-                force[d] = sum_by(n_wall, |i| element(i).map_or(0.0, |(_, f)| f[d]));
+                force[d] = sum_by(n_wall, |i| element(i).map_or(0.0, |(f, _)| f[d]));
             }
-            let moment = sum_by(n_wall, |i| element(i).map_or(0.0, |(q, f)| cross(&q, &f)));
+            let moment = sum_by(n_wall, |i| element(i).map_or(0.0, |(_, m)| m));
             body.load = Load { force, moment };
         }
     }

@@ -18,9 +18,14 @@
 //! perimeter less the corner deficits, as for the lattice layout; on the lattice-aligned rectangle
 //! a face particle gets `Δx` and a corner particle `√2 Δx` along the diagonal.
 //!
+//! Each piece also enters the particle's [`SurfaceMoments`] with its centre on the edge itself
+//! (the offset piece moved `δ_0` outward; a corner deficit at the middle of the stretch it
+//! covers), so that the loads integrate a linear pressure exactly over the polygon's edges.
+//!
 //! A dummy's partner is its nearest wall particle.
 
 use super::solids::{DummySite, Lattice, Shape, SolidParticles, WallSite};
+use super::surface::SurfaceMoments;
 use crate::math::{Real, Vector};
 use serde::{Deserialize, Serialize};
 
@@ -215,12 +220,15 @@ pub fn fitted_particles(
                 position,
                 normal: Vector::<2>::zeros(),
                 area: 0.0,
+                surface: SurfaceMoments::default(),
             })
             .collect(),
         dummies: Vec::new(),
     };
-    // Surface-element vectors: each wall particle's stretch of the wall layer, piece by piece.
+    // Surface-element vectors: each wall particle's stretch of the wall layer, piece by piece,
+    // and the pieces' moments about the particle (centred on the edge, `δ_0` outward).
     let mut element = vec![Vector::<2>::zeros(); points.len()];
+    let mut moments = vec![SurfaceMoments::<2>::default(); points.len()];
     let ds = perimeter / points.len() as Real;
     let n = wall_layer.len();
     let mut start = 0.0;
@@ -236,6 +244,8 @@ pub fn fitted_particles(
                 let hi = (s + 0.5 * ds + shift).min(start + len);
                 if hi > lo {
                     element[j] += normal * (hi - lo);
+                    let centre = a + (b - a) * ((0.5 * (lo + hi) - start) / len) + normal * depth0;
+                    moments[j].add(hi - lo, &normal, &(centre - out.walls[j].position));
                 }
             }
         }
@@ -254,22 +264,27 @@ pub fn fitted_particles(
         let length = (b - a).norm();
         let tangent = (b - a) / length;
         let inward = -normal * depth0;
+        let mut give = |w: usize, lost: Real, centre: Vector<2>| {
+            element[w] += normal * lost;
+            moments[w].add(lost, &normal, &(centre - out.walls[w].position));
+        };
         if t0 > t1 {
             let w = nearest(&out.walls, &(0.5 * (a + b) + inward));
-            element[w] += normal * length;
+            give(w, length, 0.5 * (a + b));
             continue;
         }
-        for (lost, at) in [(t0, t0), (length - t1, t1)] {
+        for (lost, at, mid) in [(t0, t0, 0.5 * t0), (length - t1, t1, 0.5 * (t1 + length))] {
             if lost > 0.0 {
                 let w = nearest(&out.walls, &(a + tangent * at + inward));
-                element[w] += normal * lost;
+                give(w, lost, a + tangent * mid);
             }
         }
     }
-    for (wall, v) in out.walls.iter_mut().zip(&element) {
+    for ((wall, v), m) in out.walls.iter_mut().zip(&element).zip(&moments) {
         let len = v.norm();
         wall.area = len;
         wall.normal = if len > 1e-12 * dx { v / len } else { *v };
+        wall.surface = *m;
     }
     for layer in 1..=dummy_layers {
         let poly = convex.offset((layer as Real + 0.5) * dx);

@@ -10,6 +10,7 @@
 use crate::math::{Real, Vector};
 use crate::particles::fitted::{fitted_particles, Layout, FITTED_FLUID_CLEARANCE};
 use crate::particles::solids::{distance_to_boundary, solid_particles, Lattice, Shape};
+use crate::particles::surface::SurfaceMoments;
 use crate::particles::{NewParticle, ParticleKind, Particles};
 
 /// An axis-aligned box `[min, max]` \[m\].
@@ -187,6 +188,15 @@ pub fn build<const D: usize>(geometry: &Geometry<D>, rho0: Real) -> Particles<D>
         }
         if cell.depth == 1 {
             wall_index.insert(*k, walls.len() as u32);
+            // One piece per face the cell borders (the components of its summed face normal),
+            // each centred on its face.
+            let mut surface = SurfaceMoments::<D>::default();
+            for c in 0..D {
+                if cell.normal[c] != 0.0 {
+                    let n = Vector::<D>::from_fn(|i, _| if i == c { cell.normal[c] } else { 0.0 });
+                    surface.add(face_area, &n, &(n * (0.5 * dx)));
+                }
+            }
             walls.push(NewParticle {
                 kind: ParticleKind::Wall,
                 position: centre(k),
@@ -194,6 +204,7 @@ pub fn build<const D: usize>(geometry: &Geometry<D>, rho0: Real) -> Particles<D>
                 normal: cell.normal.normalize(),
                 wall_partner: 0,
                 area: face_area * cell.normal.norm(),
+                surface,
                 body: cell.body,
             });
         } else {
@@ -208,6 +219,7 @@ pub fn build<const D: usize>(geometry: &Geometry<D>, rho0: Real) -> Particles<D>
             normal: Vector::<D>::zeros(),
             wall_partner: wall_index[&partner],
             area: 0.0,
+            surface: SurfaceMoments::default(),
             body,
         });
     }
@@ -253,6 +265,7 @@ pub fn build<const D: usize>(geometry: &Geometry<D>, rho0: Real) -> Particles<D>
                 normal: lift(&w.normal),
                 wall_partner: 0,
                 area: w.area,
+                surface: w.surface.lift(),
                 body: solid.body,
             });
         }
@@ -264,6 +277,7 @@ pub fn build<const D: usize>(geometry: &Geometry<D>, rho0: Real) -> Particles<D>
                 normal: Vector::<D>::zeros(),
                 wall_partner: base + d.partner as u32,
                 area: 0.0,
+                surface: SurfaceMoments::default(),
                 body: solid.body,
             });
         }
@@ -290,6 +304,7 @@ pub fn build<const D: usize>(geometry: &Geometry<D>, rho0: Real) -> Particles<D>
                     normal: Vector::<D>::zeros(),
                     wall_partner: 0,
                     area: 0.0,
+                    surface: SurfaceMoments::default(),
                     body: 0,
                 });
             }
@@ -351,6 +366,7 @@ fn bury_covered_walls<const D: usize>(
         kind: ParticleKind::Dummy,
         normal: Vector::<D>::zeros(),
         area: 0.0,
+        surface: SurfaceMoments::default(),
         wall_partner: nearest(&w.position),
         ..w
     }));

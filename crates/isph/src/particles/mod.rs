@@ -10,5 +10,6 @@ pub mod fitted;
 pub mod lattice;
 pub mod solids;
 mod store;
+pub mod surface;
 
 pub use store::{NewParticle, ParticleKind, Particles, ReorderScratch, NO_PARTNER};

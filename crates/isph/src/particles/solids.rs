@@ -16,6 +16,7 @@
 
 use std::collections::HashMap;
 
+use super::surface::SurfaceMoments;
 use crate::math::{Real, Vector};
 
 /// A solid shape in the x–z plane \[m\].
@@ -342,6 +343,8 @@ pub struct WallSite {
     /// normal (`Δx` on a lattice-aligned face, `√2 Δx` at its convex corners; see
     /// [`solid_particles`] for the exact length weighting).
     pub area: Real,
+    /// The pieces of edge behind `area · normal`, as moments about the position (for loads).
+    pub surface: SurfaceMoments<2>,
 }
 
 /// A dummy particle of a solid.
@@ -386,7 +389,10 @@ pub struct SolidParticles {
 /// passes through cell centres, where a plain `Δx` per particle would overcount). An exposed
 /// edge too short to be counted by any particle is given to the wall particle nearest to it.
 /// Where the sum vanishes (the middle of a plate one cell thick) the area is 0 and the normal is
-/// the nearest edge's.
+/// the nearest edge's. Each counted edge also enters the particle's `surface` moments as a piece
+/// of length `w_e` centred at the particle's foot on the edge (the nearest point of the segment),
+/// so that on a lattice-aligned face the pieces are the face's cells and a convex corner's two
+/// pieces sit on its two faces, half a spacing from the corner.
 ///
 /// A dummy's partner is its nearest wall particle (found by searching rings of cells of
 /// increasing radius); if the solid has no wall particle at all, no dummies are made.
@@ -443,6 +449,7 @@ pub fn solid_particles(
                     position: p,
                     normal: Vector::<2>::zeros(),
                     area: 0.0,
+                    surface: SurfaceMoments::default(),
                 });
             } else if d_min < max_d {
                 dummy_cells.push((cell, p));
@@ -474,6 +481,15 @@ pub fn solid_particles(
             .iter()
             .map(|&e| (edges[e].b - edges[e].a).norm() / count[e] as Real * edges[e].normal)
             .sum();
+        for &e in near {
+            let (a, b) = (edges[e].a, edges[e].b);
+            let t = ((wall.position - a).dot(&(b - a)) / (b - a).norm_squared()).clamp(0.0, 1.0);
+            wall.surface.add(
+                (b - a).norm() / count[e] as Real,
+                &edges[e].normal,
+                &(a + (b - a) * t - wall.position),
+            );
+        }
         let len = sum.norm();
         wall.area = len;
         wall.normal = if len > 1e-12 * dx {

@@ -1,6 +1,7 @@
 //! The particle store: struct of arrays, kinds and their index ranges, fluid re-ordering
 //! and removal.
 
+use super::surface::SurfaceMoments;
 use crate::math::{Real, Vector};
 use std::ops::Range;
 
@@ -63,6 +64,10 @@ pub struct Particles<const D: usize> {
     /// that `ΔA_w n_w` is its share of the surface (Δx on a flat face, √2 Δx at a lattice corner
     /// in 2D). Indexed by wall particle (`walls()` range).
     pub area: Vec<Real>,
+    /// The surface pieces behind `ΔA_w n_w` as moments about each wall particle, for the body
+    /// loads, in the pose the particles were built in (unlike `normal`, not turned with the
+    /// body: the loads turn them). Indexed by wall particle.
+    pub surface: Vec<SurfaceMoments<D>>,
     /// Rigid body each boundary particle belongs to (0: the tank), indexed over `boundary()`.
     pub body: Vec<u16>,
     n_wall: usize,
@@ -84,6 +89,8 @@ pub struct NewParticle<const D: usize> {
     pub wall_partner: u32,
     /// Surface element of a wall particle [m^(D−1)] (0 for other kinds).
     pub area: Real,
+    /// Its surface pieces as moments about it (zero for other kinds).
+    pub surface: SurfaceMoments<D>,
     /// Rigid body of a boundary particle (0: the tank; ignored for fluid).
     pub body: u16,
 }
@@ -119,6 +126,7 @@ impl<const D: usize> Particles<D> {
             density: vec![0.0; n],
             free_surface: vec![false; n],
             area: walls.iter().map(|w| w.area).collect(),
+            surface: walls.iter().map(|w| w.surface).collect(),
             body: walls.iter().chain(dummies).map(|p| p.body).collect(),
             n_wall: walls.len(),
             n_dummy: dummies.len(),

@@ -350,15 +350,11 @@ impl<const D: usize> Simulation<D> {
         dt: Real,
         pressure: &mut PressureStages,
     ) -> Result<CouplingOutcome, StepError> {
-        let (rho0, g, dx) = (
-            self.params.rest_density,
-            self.params.gravity,
-            self.params.spacing,
-        );
+        let (rho0, g) = (self.params.rest_density, self.params.gravity);
         let mut extra = 0;
         loop {
             self.bodies
-                .measure_loads(&self.particles, &self.scratch.assembly.wet, rho0, g, dx);
+                .measure_loads(&self.particles, &self.scratch.assembly.wet, rho0, g);
             if !self.bodies.has_floating() || self.bodies.relax_floating(g, dt, &mut self.particles)
             {
                 return Ok(CouplingOutcome {
