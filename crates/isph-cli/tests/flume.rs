@@ -42,6 +42,32 @@ vtk = false
     )
 }
 
+/// A fixed structure `name` with fitted walls: the polygon `shape` (vertices about its reference
+/// point) turned by `theta` \[rad\] about the point `centre`; its vertices and TOML block.
+fn heeled_fitted(
+    name: &str,
+    shape: &[(Real, Real)],
+    centre: Vector<2>,
+    theta: Real,
+) -> (Vec<Vector<2>>, String) {
+    let (c, s) = (theta.cos(), theta.sin());
+    let vertices: Vec<Vector<2>> = shape
+        .iter()
+        .map(|&(x, z)| centre + Vector::<2>::new(c * x - s * z, s * x + c * z))
+        .collect();
+    let list: Vec<String> = vertices
+        .iter()
+        .map(|v| format!("[{}, {}]", v.x, v.y))
+        .collect();
+    let structure = format!(
+        "[[structure]]\nname = \"{name}\"\npolygon = [{}]\nlayout = \"fitted\"\nreference_point = [{}, {}]\n",
+        list.join(", "),
+        centre.x,
+        centre.y
+    );
+    (vertices, structure)
+}
+
 /// The still tank with a box 0.3 m × 0.2 m piercing the surface at x = 0.46–0.76 m (draft
 /// 0.14 m), with `motion` (a TOML line of the structure, or empty: fixed).
 fn box_in_still_tank(motion: &str) -> LoadedCase {
@@ -98,22 +124,8 @@ fn fixed_box_in_still_water_carries_its_buoyancy() {
 #[test]
 fn heeled_box_with_fitted_walls_carries_its_buoyancy() {
     use isph::bodies::hydrostatics::submerged;
-    use isph::math::Vector;
-    let (c, s) = (0.1_f64.cos(), 0.1_f64.sin());
-    let centre = Vector::<2>::new(0.6037, 0.4);
     let corners = [(-0.15, -0.1), (0.15, -0.1), (0.15, 0.1), (-0.15, 0.1)];
-    let vertices: Vec<Vector<2>> = corners
-        .iter()
-        .map(|&(x, z)| centre + Vector::<2>::new(c * x - s * z, s * x + c * z))
-        .collect();
-    let list: Vec<String> = vertices
-        .iter()
-        .map(|v| format!("[{}, {}]", v.x, v.y))
-        .collect();
-    let structure = format!(
-        "[[structure]]\nname = \"box\"\npolygon = [{}]\nlayout = \"fitted\"\n",
-        list.join(", ")
-    );
+    let (vertices, structure) = heeled_fitted("box", &corners, Vector::<2>::new(0.6037, 0.4), 0.1);
     let loaded = parse(&still_tank(&structure), Path::new("heeled.toml"));
     let sim = run_to(&loaded, 0.3);
     let load = sim.bodies.list[1].load;
@@ -169,21 +181,7 @@ fn hydrostatic_loads_on_heeled_sections_are_exact_for_the_pieces() {
         (&bilge, Vector::<2>::new(0.6037, 0.308), [0.05, 0.1, 0.2]),
     ] {
         for theta in angles {
-            let (c, s) = (Real::cos(theta), Real::sin(theta));
-            let vertices: Vec<Vector<2>> = shape
-                .iter()
-                .map(|&(x, z)| centre + Vector::<2>::new(c * x - s * z, s * x + c * z))
-                .collect();
-            let list: Vec<String> = vertices
-                .iter()
-                .map(|v| format!("[{}, {}]", v.x, v.y))
-                .collect();
-            let structure = format!(
-                "[[structure]]\nname = \"b\"\npolygon = [{}]\nlayout = \"fitted\"\nreference_point = [{}, {}]\n",
-                list.join(", "),
-                centre.x,
-                centre.y
-            );
+            let (vertices, structure) = heeled_fitted("b", shape, centre, theta);
             let loaded = parse(&still_tank(&structure), Path::new("heeled.toml"));
             let (mut sim, _) = loaded.case.simulation().unwrap();
             let p = &mut sim.particles;
@@ -675,8 +673,9 @@ fn released_roll(loaded: LoadedCase) -> (Real, Real) {
     // the heeling waves. Measured over 2.5–3.0 s, the mean was −3.36 … −4.04 N m/m across five
     // solver settings (AMG at 10⁻⁸, 10⁻¹⁰, 10⁻¹², Ruge–Stüben at 10⁻¹⁰, Jacobi at 10⁻¹⁰), so
     // half-second means scatter by ±10 % with the solve; over 2.0–3.0 s they were −3.53 … −3.78
-    // (+7 … +15 %: the discrete moment at this resolution is above the hydrostatic one,
-    // docs/theory.md §12.3). The convex-corner Neumann rows once made this +1.0 N m/m
+    // (+7 … +15 %), with loads that took a corner's pieces at the corner; eq. 12.2b, which takes
+    // each piece at its centre, removed 6–8 % of such an excess on a heeled rectangle
+    // (docs/decisions/0038). The convex-corner Neumann rows once made this +1.0 N m/m
     // (docs/theory.md §6.3).
     let theta: Real = 0.1;
     let gz = theta.sin() * (0.0833 + 0.5 * (0.16 / 1.2) * theta.tan().powi(2));
