@@ -4,7 +4,9 @@
 
 use isph::math::Real;
 use isph_cli::validate::cases::{execute, CaseId};
+use isph_cli::validate::gates::value;
 use isph_cli::validate::suite::{buchner_metrics, lobovsky_metrics, prepare};
+use isph_cli::validate::sundsdal::{decay_metrics, measured_periods, roll_decay, QUICK};
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -76,6 +78,39 @@ fn lobovsky_s1_impact_time() {
         (sim - exp).abs() <= tol,
         "S1 impact t* = {sim:.3} (mean of {times:?}), experiment {exp:.3}, tolerance {tol:.3}"
     );
+}
+
+#[test]
+fn sundsdal_section_decays_at_the_measured_heave_and_roll_periods() {
+    // The quick variant of `isph validate sundsdal_2025` (Δx = 0.02 m, draft/Δx = 10, 4 s after
+    // the release), heave and roll decays, judged by the suite's own gates: periods within 3 % of
+    // the experiment's 1.17 s and 1.26 s. A period is the mean over the crossings of several half
+    // cycles, a statistic of the run, not one extreme.
+    let heave_case = prepare(CaseId::Sundsdal2025, QUICK.0, Some(QUICK.1)).unwrap();
+    let roll_case = roll_decay(&heave_case).unwrap();
+    let (heave, roll) = measured_periods().unwrap();
+    for (loaded, what, measured, gate) in [
+        (&heave_case, "heave", heave, "heave_period"),
+        (&roll_case, "roll", roll, "roll_period"),
+    ] {
+        let dir = temp_dir(&format!("sundsdal-{what}"));
+        let record = execute(loaded, &dir);
+        assert!(record.failure.is_none(), "{:?}", record.failure);
+        let m = decay_metrics(&loaded.case, &record);
+        let d = if what == "heave" { m.heave } else { m.roll };
+        let d = d.expect("the section is released");
+        assert!(d.half_cycles >= 4, "{what}: {d:?}");
+        let period = d.period.unwrap();
+        let tol = value(CaseId::Sundsdal2025, gate);
+        assert!(
+            (period / measured - 1.0).abs() <= tol,
+            "{what} period {period:.3} s, measured {measured} s, tolerance {tol}"
+        );
+        // A decay: the section loses energy to the radiated waves.
+        assert!(d.log_decrement.unwrap() > 0.0, "{what}: {d:?}");
+        assert_eq!(m.unconverged.map(|u| u.0), Some(0), "{what}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
 
 #[test]

@@ -28,11 +28,13 @@ pub enum CaseId {
     FloatingBoxHeave,
     /// Free sloshing in a closed, fixed tank: energy made, first-mode period.
     SloshingTank,
+    /// Sundsdal et al. (2025) ship section, free heave and roll decay: periods.
+    Sundsdal2025,
 }
 
 impl CaseId {
     /// Every case, in the order they are run.
-    pub const ALL: [CaseId; 8] = [
+    pub const ALL: [CaseId; 9] = [
         CaseId::HydrostaticTank,
         CaseId::MartinMoyce1952,
         CaseId::Buchner2002,
@@ -41,6 +43,7 @@ impl CaseId {
         CaseId::SolitaryWaveWall,
         CaseId::FloatingBoxHeave,
         CaseId::SloshingTank,
+        CaseId::Sundsdal2025,
     ];
 
     /// The name on the command line and of the folder `validation/<name>/`.
@@ -54,6 +57,7 @@ impl CaseId {
             CaseId::SolitaryWaveWall => "solitary_wave_wall",
             CaseId::FloatingBoxHeave => "floating_box_heave",
             CaseId::SloshingTank => "sloshing_tank",
+            CaseId::Sundsdal2025 => "sundsdal_2025",
         }
     }
 
@@ -102,6 +106,10 @@ impl CaseId {
             CaseId::SloshingTank => (
                 include_str!("../../../../validation/sloshing_tank/case.toml"),
                 "validation/sloshing_tank/case.toml",
+            ),
+            CaseId::Sundsdal2025 => (
+                include_str!("../../../../validation/sundsdal_2025/case.toml"),
+                "validation/sundsdal_2025/case.toml",
             ),
         }
     }

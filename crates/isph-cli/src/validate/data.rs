@@ -99,6 +99,10 @@ pub const LOBOVSKY_SENSORS: &str = include_str!(
     "../../../../validation/lobovsky_2014/reference/lobovsky_2014_H300_sensors_pysph.csv"
 );
 
+/// Sundsdal et al. (2025), the section's decay-test natural periods (`mode, period_s, omega`).
+pub const SUNDSDAL_DECAY_PERIODS: &str =
+    include_str!("../../../../validation/sundsdal_2025/reference/decay_periods.csv");
+
 /// Parses an embedded reference table (a failure is a build defect, reported as an error).
 pub fn embedded(text: &str, name: &str) -> Result<Table> {
     Table::parse(text, name)

@@ -84,6 +84,10 @@ fn text(id: CaseId) -> (&'static str, &'static str) {
             include_str!("../../../../validation/sloshing_tank/gates.toml"),
             "validation/sloshing_tank/gates.toml",
         ),
+        CaseId::Sundsdal2025 => (
+            include_str!("../../../../validation/sundsdal_2025/gates.toml"),
+            "validation/sundsdal_2025/gates.toml",
+        ),
     }
 }
 
@@ -132,7 +136,7 @@ mod tests {
 
     /// The gate ids the suite reads, by case (its calls of `gate` and `value`): the files must
     /// hold exactly these.
-    const READ: [(CaseId, &[&str]); 8] = [
+    const READ: [(CaseId, &[&str]); 9] = [
         (
             CaseId::HydrostaticTank,
             &["bed_pressure", "pressure_noise", "ke_growth"],
@@ -153,6 +157,7 @@ mod tests {
             &["equilibrium", "coupling_unconverged"],
         ),
         (CaseId::SloshingTank, &["energy_made", "first_mode_period"]),
+        (CaseId::Sundsdal2025, &["heave_period", "roll_period"]),
     ];
 
     #[test]

@@ -12,6 +12,7 @@ pub mod gates;
 pub mod metrics;
 pub mod sloshing;
 pub mod suite;
+pub mod sundsdal;
 pub mod vtu;
 pub mod waves;
 

@@ -38,6 +38,7 @@ pub fn run_case(id: CaseId, quick: bool, dir: &Path) -> Result<CaseReport> {
         CaseId::SolitaryWaveWall => super::waves::solitary_wave_wall(quick, dir),
         CaseId::FloatingBoxHeave => super::floating::floating_box_heave(quick, dir),
         CaseId::SloshingTank => super::sloshing::sloshing_tank(quick, dir),
+        CaseId::Sundsdal2025 => super::sundsdal::sundsdal_2025(quick, dir),
     }
 }
 
