@@ -16,6 +16,11 @@ pub type Matrix<const D: usize> = nalgebra::SMatrix<Real, D, D>;
 
 pub use isph_linalg::reduce::{dot, no_data, par_rows_mut, sum_by, N_PARTIALS};
 
+/// `a × b` in the x–z plane (axes 0 and `D − 1`; the counter-clockwise component) [units of a·b].
+pub fn planar_cross<const D: usize>(a: &Vector<D>, b: &Vector<D>) -> Real {
+    a[0] * b[D - 1] - a[D - 1] * b[0]
+}
+
 /// `x^n` by binary powering, inline: the algorithm of `f64::powi` (compiler-rt's `__powidf2`:
 /// multiply into the result at each set bit of `|n|` while squaring `x`, and `1/r` for `n < 0`),
 /// hence its bits. `powi` with an exponent known only at run time is a call into that function;

@@ -23,7 +23,7 @@
 pub mod hydrostatics;
 pub mod motion;
 
-use crate::math::{sum_by, Matrix, Real, Vector};
+use crate::math::{planar_cross as cross, sum_by, Matrix, Real, Vector};
 use crate::particles::solids::Shape;
 use crate::particles::Particles;
 use rayon::prelude::*;
@@ -369,11 +369,6 @@ fn quarter_turn<const D: usize>(v: &Vector<D>) -> Vector<D> {
     r[0] = -v[D - 1];
     r[D - 1] = v[0];
     r
-}
-
-/// `a × b` in the x–z plane (counter-clockwise component) [units of a·b].
-fn cross<const D: usize>(a: &Vector<D>, b: &Vector<D>) -> Real {
-    a[0] * b[D - 1] - a[D - 1] * b[0]
 }
 
 /// State of a prescribed pose at `t` with `U`, `U̇` by central differences.

@@ -17,7 +17,7 @@
 //! the x–z components (bodies move in that plane). One piece centred half a spacing outward,
 //! `d = (Δx/2) n`, has `q = 0` and `Q = 0`; a corner particle's pieces on its two faces do not.
 
-use crate::math::{Matrix, Real, Vector};
+use crate::math::{planar_cross as cross, Matrix, Real, Vector};
 
 /// First moments of a wall particle's surface pieces about the particle (module documentation).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -38,11 +38,6 @@ impl<const D: usize> Default for SurfaceMoments<D> {
             twist_arm: Vector::<D>::zeros(),
         }
     }
-}
-
-/// `a × b` of the x–z components (axes 0 and `D − 1`).
-fn cross<const D: usize>(a: &Vector<D>, b: &Vector<D>) -> Real {
-    a[0] * b[D - 1] - a[D - 1] * b[0]
 }
 
 impl<const D: usize> SurfaceMoments<D> {
