@@ -5,7 +5,7 @@ use crate::structures::{DampingSpec, StructureSpec, TankMotionSpec, WavemakerSpe
 use isph::bodies::Coupling;
 use isph::boundary::Collision;
 use isph::boundary::{Extrapolation, WallCondition};
-use isph::fluid::free_surface::FreeSurface;
+use isph::fluid::free_surface::{FreeSurface, SurfacePressure};
 use isph::fluid::shifting::Shifting;
 use isph::fluid::time_step::TimeStepParams;
 use isph::fluid::turbulence::Turbulence;
@@ -281,6 +281,11 @@ pub struct MethodSpec {
     /// Free surface: `{ mixed = { beta1 = 0.85, beta2 = 0.97, gamma_f = 0.1 } }` (default) or
     /// `{ density_only = { threshold = 0.99 } }`.
     pub free_surface: FreeSurface,
+    /// Where the surface particles put `P = 0`: `{ at_surface = { offset = 0.5 } }` (`Δx/2`
+    /// outside them, eq. 6.3b; hybrid preset with the approximate projection) or
+    /// `"at_particles"` (the paper's; the default with the exact projection).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub surface_pressure: Option<SurfacePressure>,
     /// Wall rows: `"neumann_gradient"` (default), `"extrapolation"`, `"laplacian_row"`.
     pub wall_condition: WallCondition,
     /// Extrapolated wall rows (waterline, fallback): `"hydrostatic"` (default) or `"normal"`.
@@ -313,6 +318,7 @@ impl Default for MethodSpec {
             divergence: Divergence::default(),
             moment_guard: isph::simulation::DEFAULT_MOMENT_GUARD,
             free_surface: FreeSurface::default(),
+            surface_pressure: None,
             wall_condition: WallCondition::default(),
             wall_extrapolation: Extrapolation::default(),
             density: OperatorDensity::default(),
@@ -346,6 +352,16 @@ impl MethodSpec {
     pub fn collision(&self) -> Collision {
         self.collision
             .unwrap_or_else(|| self.stabilization.collision())
+    }
+
+    /// Surface condition: the case's, else the preset's; `P = 0` at the particles with the exact
+    /// projection, whose rows keep it there (docs/theory.md §6.6).
+    pub fn surface_pressure(&self) -> SurfacePressure {
+        match (self.surface_pressure, self.projection) {
+            (Some(s), _) => s,
+            (None, Projection::Exact { .. }) => SurfacePressure::AtParticles,
+            (None, Projection::Approximate) => self.stabilization.surface_pressure(),
+        }
     }
 }
 
@@ -720,6 +736,7 @@ impl Case {
             divergence: m.divergence,
             moment_guard: m.moment_guard,
             free_surface: m.free_surface,
+            surface_pressure: m.surface_pressure(),
             wall: m.wall_condition,
             wall_extrapolation: m.wall_extrapolation,
             density: m.density,

@@ -2,7 +2,7 @@
 
 use crate::case::{field_line, CaseError, LoadedCase};
 use isph::bodies::Motion;
-use isph::fluid::free_surface::FreeSurface;
+use isph::fluid::free_surface::{FreeSurface, SurfacePressure};
 use isph::fluid::shifting::{Diffusion, Shifting};
 use isph::math::Real;
 use isph::pressure::projection::Projection;
@@ -302,6 +302,24 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
                 0.1,
                 1.2,
             )?;
+        }
+    }
+    // The surface offset is a fraction of the cell a surface particle stands for. The exact
+    // projection's rows (eq. 6.7) have no surface particles among their unknowns.
+    if let SurfacePressure::AtSurface { offset } = m.surface_pressure() {
+        in_range(
+            "method.surface_pressure.at_surface.offset",
+            offset,
+            0.0,
+            1.0,
+        )?;
+        if matches!(m.projection, Projection::Exact { .. }) {
+            return Err(fail(
+                "method.surface_pressure",
+                "`at_surface` needs the approximate projection: the exact projection (eq. 6.7) \
+                 keeps P = 0 on its surface particles"
+                    .into(),
+            ));
         }
     }
     // The structures first: a probe fixed to one reads its (checked) shape.
@@ -679,7 +697,7 @@ pub fn summary(loaded: &LoadedCase) -> String {
     );
     let _ = writeln!(
         s,
-        "method      stabilization {:?}: source {:?}, projection {:?}, gradient {:?}, shifting {:?}, collision {:?}, wall {:?} (extrapolation {:?}), free surface {:?}",
+        "method      stabilization {:?}: source {:?}, projection {:?}, gradient {:?}, shifting {:?}, collision {:?}, wall {:?} (extrapolation {:?}), free surface {:?}, surface pressure {:?}",
         c.method.stabilization,
         c.method.source(),
         c.method.projection,
@@ -688,7 +706,8 @@ pub fn summary(loaded: &LoadedCase) -> String {
         c.method.collision(),
         c.method.wall_condition,
         c.method.wall_extrapolation,
-        c.method.free_surface
+        c.method.free_surface,
+        c.method.surface_pressure()
     );
     let _ = writeln!(
         s,

@@ -40,9 +40,10 @@ fn hydrostatic_tank_stays_hydrostatic_for_two_seconds() {
         sim.step().unwrap_or_else(|e| panic!("{e}"));
     }
     let p = &sim.particles;
-    // Bed pressure: the wall particles of the bed's middle half (they sit Δx/2 below the bed
-    // face, where the hydrostatic pressure is ρ0 g (H + Δx/2 − Δx/2) = ρ0 g H with the surface
-    // particles' P = 0 at H − Δx/2).
+    // Bed pressure: the wall particles of the bed's middle half. They sit Δx/2 below the bed
+    // face, where the hydrostatic pressure is ρ0 g (H + Δx/2) with P = 0 on the surface at H
+    // (eq. 6.3b).
+    let dx = loaded.case.particles.spacing;
     let bed: Vec<Real> = p
         .walls()
         .filter(|&w| p.position[w][1] < 0.0 && (p.position[w][0] - 0.5).abs() < 0.25)
@@ -50,14 +51,14 @@ fn hydrostatic_tank_stays_hydrostatic_for_two_seconds() {
         .collect();
     let bed_mean = bed.iter().sum::<Real>() / bed.len() as Real;
     let scale = rho0 * g * depth;
+    let bed_expected = rho0 * g * (depth + 0.5 * dx);
     // Tolerance from the issue: 2 % of ρ0 g H.
     assert!(
-        (bed_mean - scale).abs() < 0.02 * scale,
-        "bed pressure {bed_mean} vs {scale}"
+        (bed_mean - bed_expected).abs() < 0.02 * scale,
+        "bed pressure {bed_mean} vs {bed_expected}"
     );
-    // RMS of P − ρ0 g (H − y) over the fluid below 5 % of ρ0 g H (issue tolerance). The Dirichlet
-    // condition sits at the surface particles' centres, Δx/2 below H, which alone contributes
-    // ρ0 g Δx/2 = 2 % here.
+    // RMS of P − ρ0 g (H − y) over the fluid below 1 % of ρ0 g H: half the offset that P = 0 at
+    // the surface particles' centres (eq. 6.3, Δx/2 below H) would leave, ρ0 g Δx/2 = 2 % here.
     let fluid = p.fluid();
     let rms = (fluid
         .clone()
@@ -66,7 +67,7 @@ fn hydrostatic_tank_stays_hydrostatic_for_two_seconds() {
         / fluid.len() as Real)
         .sqrt();
     assert!(
-        rms < 0.05 * scale,
+        rms < 0.01 * scale,
         "RMS pressure error {rms} Pa, {:.2} %",
         100.0 * rms / scale
     );
@@ -268,6 +269,28 @@ fn bad_case_files_are_rejected_with_file_line_and_field() {
             && projection.contains("[0.01, 0.5]"),
         "{projection}"
     );
+    let offset = bad(|t| {
+        t.replace(
+            "[particles]",
+            "[method]\nsurface_pressure = { at_surface = { offset = 1.5 } }\n\n[particles]",
+        )
+    });
+    assert!(
+        offset.contains("field `method.surface_pressure.at_surface.offset`")
+            && offset.contains("[0, 1]"),
+        "{offset}"
+    );
+    let exact_surface = bad(|t| {
+        t.replace(
+            "[particles]",
+            "[method]\nprojection = { exact = { laplacian_weight = 0.1 } }\nsurface_pressure = { at_surface = { offset = 0.5 } }\n\n[particles]",
+        )
+    });
+    assert!(
+        exact_surface.contains("field `method.surface_pressure`")
+            && exact_surface.contains("approximate projection"),
+        "{exact_surface}"
+    );
     let sensor = bad(|t| {
         t.replace(
             "position = [0.0, 0.005715]",
@@ -417,12 +440,12 @@ fn probes_read_hydrostatic_pressure_and_the_surface() {
     // Surface at the top of the particle volumes, H = 0.5 m, within half a spacing.
     let eta = value("eta_centre");
     assert!((eta - 0.5).abs() < 0.01, "elevation {eta}");
-    // Mid-depth probe: ρ0 g (H/2 − Δx/2) with the surface condition at the top particle centres;
-    // 3 % of ρ0 g H/2 covers the interpolation over particles at ±h.
+    // Mid-depth probe: ρ0 g H/2 with P = 0 on the surface (eq. 6.3b); 1 % of ρ0 g H/2 is half
+    // the offset of P = 0 at the top particles' centres (ρ0 g Δx/2 = 4 % of ρ0 g H/2 here).
     let mid = value("p_mid_depth");
-    let expected = 1000.0 * 9.81 * (0.25 - 0.01);
+    let expected = 1000.0 * 9.81 * 0.25;
     assert!(
-        (mid - expected).abs() < 0.03 * 2452.5,
+        (mid - expected).abs() < 0.01 * 2452.5,
         "mid-depth pressure {mid} vs {expected}"
     );
 }
@@ -463,4 +486,14 @@ fn individual_method_keys_override_the_preset() {
     let paper = dam_break_method("stabilization = \"zhang2018\"");
     assert_eq!(paper.source, Source::Mixed { alpha: 0.05 });
     assert_eq!(paper.shifting, hybrid.shifting);
+    // The surface condition: on the surface for the hybrid preset, at the particles for the
+    // paper's and, whatever the preset, with the exact projection (whose rows keep it there).
+    use isph::fluid::free_surface::SurfacePressure;
+    assert_eq!(
+        hybrid.surface_pressure,
+        SurfacePressure::AtSurface { offset: 0.5 }
+    );
+    assert_eq!(paper.surface_pressure, SurfacePressure::AtParticles);
+    let exact = dam_break_method("projection = { exact = { laplacian_weight = 0.1 } }");
+    assert_eq!(exact.surface_pressure, SurfacePressure::AtParticles);
 }

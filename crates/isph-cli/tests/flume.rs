@@ -92,11 +92,9 @@ fn fixed_box_in_still_water_carries_its_buoyancy() {
     let sim = run_to(&loaded, 0.3);
     let load = sim.bodies.list[1].load;
     let archimedes = RHO * G * 0.3 * 0.14;
-    // The free-surface Dirichlet condition sits at the surface particles' centres, Δx/2 below
-    // the surface, so the hydrostatic field is ρ0 g Δx/2 low (docs/theory.md §12.2): the
-    // buoyancy is short by ρ0 g (Δx/2) B = 29.4 N/m. Tolerance: that deficit and 1 % more.
-    let deficit = RHO * G * 0.01 * 0.3;
-    let expected = archimedes - deficit;
+    let expected = archimedes;
+    // P = 0 on the surface (eq. 6.3b). Tolerance 1 %: a third of the deficit of P = 0 at the
+    // surface particles' centres, Δx/2 below the surface, ρ0 g (Δx/2) B = 29.4 N/m = 7 % here.
     assert!(
         (load.force[1] - expected).abs() < 0.01 * archimedes,
         "buoyancy {} vs {expected} (Archimedes {archimedes})",
@@ -118,9 +116,8 @@ fn fixed_box_in_still_water_carries_its_buoyancy() {
 
 /// A box heeled by 0.1 rad, given as a polygon with its boundary particles fitted to its edges,
 /// held fixed in still water with its centre on the still-water level: its vertical load is the
-/// weight of the water it displaces below the discrete surface (the Dirichlet condition sits at
-/// the surface particles, Δx/2 below the still-water level; docs/theory.md §12.2), exactly
-/// computed for the tilted section.
+/// weight of the water it displaces below the still-water level (P = 0 on the surface,
+/// eq. 6.3b), exactly computed for the tilted section.
 #[test]
 fn heeled_box_with_fitted_walls_carries_its_buoyancy() {
     use isph::bodies::hydrostatics::submerged;
@@ -129,7 +126,7 @@ fn heeled_box_with_fitted_walls_carries_its_buoyancy() {
     let loaded = parse(&still_tank(&structure), Path::new("heeled.toml"));
     let sim = run_to(&loaded, 0.3);
     let load = sim.bodies.list[1].load;
-    let (area, _) = submerged(&vertices, 0.4 - 0.01).unwrap();
+    let (area, _) = submerged(&vertices, 0.4).unwrap();
     let expected = RHO * G * area;
     // Tolerance 0.5 %: measured 0.12 % here; the same polygon on the lattice (a staircase of
     // wall particles) reads 1.1 % low, and the upright lattice box of
@@ -222,10 +219,10 @@ motion = { sinusoidal = { amplitude = 0.0, period = 1.0 } }
     );
     let sim = run_to(&loaded, 0.3);
     let fx = sim.bodies.list[1].load.force[0];
-    // ρ0 g h²/2 for the depth less the Δx/2 of the free-surface condition (docs/theory.md §12.2):
-    // (0.39 m)²; tolerance 3 %, the size of the waterline wall particles' extrapolated
-    // (negative) pressures, which pull on the paddle.
-    let expected = -0.5 * RHO * G * 0.39 * 0.39;
+    // ρ0 g h²/2 with P = 0 on the surface (eq. 6.3b); tolerance 3 %, the size of the waterline
+    // wall particles' extrapolated (negative) pressures, which pull on the paddle. (P = 0 at the
+    // surface particles' centres, Δx/2 lower, gave (0.39 m)², 5 % less.)
+    let expected = -0.5 * RHO * G * 0.4 * 0.4;
     assert!(
         (fx - expected).abs() < 0.03 * expected.abs(),
         "paddle fx {fx} vs {expected}"
@@ -555,9 +552,10 @@ vtk = false
         z.push((sim.time, sim.bodies.list[1].reference_point()[1]));
     }
     // Archimedes: draft d = 0.1 m; the water level after release is
-    // (3·0.4 − 0.3·0.14 + 0.3·d)/3 and the box centre sits at level − d + 0.1. The free-surface
-    // condition lowers the hydrostatic field by ρ0 g Δx/2, so the box settles Δx/2 deeper
-    // (docs/theory.md §12.2): tolerance 0.75 Δx around the Archimedes position.
+    // (3·0.4 − 0.3·0.14 + 0.3·d)/3 and the box centre sits at level − d + 0.1. Tolerance
+    // 0.25 Δx around the Archimedes position: half the Δx/2 by which P = 0 at the surface
+    // particles' centres (eq. 6.3) sank it (docs/theory.md §12.2); the late window still holds
+    // part of the decaying oscillation.
     let level = (3.0 * 0.4 - 0.3 * 0.14 + 0.3 * 0.1) / 3.0;
     let z_eq = level - 0.1 + 0.1;
     let late: Vec<Real> = z
@@ -567,7 +565,7 @@ vtk = false
         .collect();
     let mean = late.iter().sum::<Real>() / late.len() as Real;
     assert!(
-        (mean - z_eq).abs() < 0.75 * 0.02,
+        (mean - z_eq).abs() < 0.25 * 0.02,
         "mean heave position {mean} m, Archimedes {z_eq} m"
     );
     // The oscillation decays: the late excursion about the mean is under half the release
@@ -579,9 +577,9 @@ vtk = false
 #[test]
 fn heeled_floating_box_rolls_back_without_gaining_energy() {
     // A box 0.4 m × 0.2 m of density 500 kg/m³ (draft 0.1 m, I_G = 0.667 kg m, GM = 0.083 m,
-    // dry roll period 2π √(I_G / (ρ g V GM)) = 0.90 s), heeled by 0.1 rad and lowered by Δx/2
-    // to its numerical equilibrium (see the heave test) over 1.5 s, held to 3 s while the waves
-    // of the heeling leave, and released; heave and roll free; Δx = 0.025 m. (The tender
+    // dry roll period 2π √(I_G / (ρ g V GM)) = 0.90 s), heeled by 0.1 rad at its draft over
+    // 1.5 s, held to 3 s while the waves of the heeling leave, and released; heave and roll
+    // free; Δx = 0.025 m. (The tender
     // 0.3 m box of `cases/floating_box_roll_2d.toml`, GM = 0.025 m, swung to −0.109 rad at this
     // resolution, and to −0.080 rad at Δx = 0.02 m: docs/theory.md §12.3.)
     let text = r#"
@@ -598,7 +596,7 @@ max = [2.4, 0.4]
 [[structure]]
 name = "box"
 rectangle = { min = [1.0, 0.3], max = [1.4, 0.5] }
-motion = { floating = { density = 500.0, free = ["heave", "roll"], release = { angle = 0.1, offset = [0.0, -0.0125], time = 3.0 } } }
+motion = { floating = { density = 500.0, free = ["heave", "roll"], release = { angle = 0.1, time = 3.0 } } }
 [[damping]]
 start = 0.7
 end = 0.0

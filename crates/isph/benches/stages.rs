@@ -205,6 +205,8 @@ impl Case {
             wall: params.method.wall,
             extrapolation: params.method.wall_extrapolation,
             correction: self.correction(),
+            surface: params.method.surface_pressure,
+            spacing: params.spacing,
         };
         self.assembly.assemble(
             &assembly_params,

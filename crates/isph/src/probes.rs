@@ -22,6 +22,10 @@ pub enum Probe<const D: usize> {
     /// `φ` the unit hat function, `s_k` the tangential coordinates (axes other than the wall
     /// normal) relative to the sensor centre and `a` the sensor size. `a = 0` reads the
     /// interpolant at the centre. Only the wall layer of the face nearest to the sensor counts.
+    /// Each submerged wall particle's pressure is carried from its centre to the sensor's face
+    /// along the normal by the dynamic condition, `P_j + ρ0 (g − U̇_j)·n (x − r_j)·n` (as the loads
+    /// carry it, eq. 12.2b): the wall layer lies about `Δx/2` behind the face. Wall particles
+    /// flagged at the surface (dry, or at the waterline) are read as they are.
     /// `NaN` when no wall particle is within `2h`.
     WallPressure {
         /// Centre of the sensor, on the wall face \[m\].
@@ -145,6 +149,7 @@ fn wall_pressure_at<const D: usize>(sim: &Simulation<D>, x: &Vector<D>, size: Re
         .max_by(|&a, &b| normal[a].abs().total_cmp(&normal[b].abs()))
         .unwrap_or(0);
     let layer = p.position[j0];
+    let (rho0, g) = (sim.params.rest_density, sim.params.gravity);
     let (mut num, mut den) = (0.0, 0.0);
     for_each_near(sim, x, |j, _| {
         let r = p.position[j];
@@ -155,7 +160,12 @@ fn wall_pressure_at<const D: usize>(sim: &Simulation<D>, x: &Vector<D>, size: Re
             .filter(|&k| k != axis)
             .map(|k| hat_mean((r[k] - x[k]) / dx, size / dx))
             .product();
-        num += w * p.pressure[j];
+        let carried = if p.free_surface[j] {
+            0.0
+        } else {
+            rho0 * (g - p.acceleration[j]).dot(&normal) * (x - r).dot(&normal)
+        };
+        num += w * (p.pressure[j] + carried);
         den += w;
     });
     if den > 0.0 {
@@ -265,13 +275,16 @@ mod tests {
         Simulation::new(params, build(&geometry, 1000.0))
     }
 
+    /// A linear pressure, hydrostatic in the vertical (`ρ0 |g|` = 9810 Pa/m) \[Pa\].
     fn linear(x: &Vector<2>) -> Real {
-        100.0 + 7.0 * x[0] + 50.0 * x[1]
+        100.0 + 7.0 * x[0] + 9810.0 * (0.5 - x[1])
     }
 
     /// The hat interpolant along a wall is exact for a linear field, and the mean over a sensor
-    /// of a linear field is its value at the centre: a wall sensor must read the linear field
-    /// at the wall layer (Δx/2 behind the face) to round-off, for any sensor size.
+    /// of a linear field is its value at the centre. The pressures are carried from the wall
+    /// layer (Δx/2 behind the face) to the face by the hydrostatic condition only: on the bed
+    /// the sensor reads the field at the face, on a side wall (where `g·n = 0`) the field at the
+    /// layer, to round-off, for any sensor size.
     #[test]
     fn wall_sensor_reads_a_linear_field_exactly() {
         let mut sim = tank();
@@ -290,7 +303,7 @@ mod tests {
                 position: Vector::<2>::new(0.37, 0.0),
                 size,
             };
-            let expected = linear(&Vector::<2>::new(0.37, -0.05));
+            let expected = linear(&Vector::<2>::new(0.37, 0.0));
             assert!((bed.sample(&sim) - expected).abs() < 1e-9, "size {size}");
         }
     }

@@ -253,10 +253,8 @@ fn floating_plot(
 ) -> Result<()> {
     let z = heave_series(record);
     let (t0, t1) = (0.0, loaded.case.end_time);
-    let dx = loaded.case.particles.spacing;
     let line = |v: Real| [(t0, v), (t1, v)];
-    let eq = m.equilibrium.map_or(Real::NAN, |e| e.centre);
-    let (archimedes, offset) = (line(eq), line(eq - 0.5 * dx));
+    let archimedes = line(m.equilibrium.map_or(Real::NAN, |e| e.centre));
     chart(
         &dir.join("box_z.png"),
         "Floating box, heave decay: centre height",
@@ -271,11 +269,6 @@ fn floating_plot(
             Series {
                 label: "Archimedes equilibrium z_eq",
                 points: &archimedes,
-                style: Style::Line,
-            },
-            Series {
-                label: "z_eq − Δx/2 (surface condition Δx/2 deep, theory §12.2)",
-                points: &offset,
                 style: Style::Line,
             },
         ],

@@ -98,11 +98,11 @@ pub fn release_time(case: &Case) -> Option<Real> {
 /// Heel of the roll decay's release \[rad\].
 pub const ROLL_HEEL: Real = 0.1;
 
-/// The roll decay made from the case (a heave decay): released heeled by [`ROLL_HEEL`] and
-/// lowered by Δx/2 only, to the solver's equilibrium (docs/theory.md §12.2), at the same time.
+/// The roll decay made from the case (a heave decay): released heeled by [`ROLL_HEEL`] at its
+/// draft, where the solver floats it (P = 0 on the surface, docs/theory.md eq. 6.3b), at the same
+/// time.
 pub fn roll_decay(loaded: &LoadedCase) -> Result<LoadedCase> {
     let mut case = loaded.case.clone();
-    let dx = case.particles.spacing;
     let s = case
         .structure
         .iter_mut()
@@ -113,7 +113,7 @@ pub fn roll_decay(loaded: &LoadedCase) -> Result<LoadedCase> {
     };
     let release = f.release.as_mut().context("the section is not released")?;
     release.angle = ROLL_HEEL;
-    release.offset = Some(vec![0.0, -0.5 * dx]);
+    release.offset = None;
     revalidate(loaded, case, "roll decay")
 }
 
@@ -209,7 +209,7 @@ pub fn sundsdal_2025(quick: bool, dir: &Path) -> Result<CaseReport> {
         if mode == "heave" {
             rows.push(Row::new(
                 name,
-                "heave decay: mean z_G after the release − z_G at the 0.20 m draft [Δx] (the surface condition: about −0.5)",
+                "heave decay: mean z_G after the release − z_G at the 0.20 m draft [Δx] (0 with P = 0 on the surface; −0.5 at the particles)",
                 m.heave
                     .as_ref()
                     .zip(m.rest_height)
@@ -321,7 +321,7 @@ mod tests {
         let loaded = CaseId::Sundsdal2025.load().unwrap();
         assert_eq!(release_time(&loaded.case), Some(2.0));
         assert_eq!(measured_periods().unwrap(), (1.17, 1.26));
-        // The roll decay: same release time, heeled, lowered by Δx/2 only.
+        // The roll decay: same release time, heeled, not lowered.
         let roll = roll_decay(&loaded).unwrap();
         let s = roll.case.structure.iter().find(|s| s.name == BODY).unwrap();
         let StructureMotion::Floating(f) = &s.motion else {
@@ -329,9 +329,6 @@ mod tests {
         };
         let r = f.release.as_ref().unwrap();
         assert_eq!((r.angle, r.time), (ROLL_HEEL, 2.0));
-        assert_eq!(
-            r.offset,
-            Some(vec![0.0, -0.5 * loaded.case.particles.spacing])
-        );
+        assert_eq!(r.offset, None);
     }
 }

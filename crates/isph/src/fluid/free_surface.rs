@@ -40,6 +40,37 @@ impl Default for FreeSurface {
     }
 }
 
+/// Where the free-surface particles put the condition `P = 0` (the `surface_pressure` key of the
+/// case; docs/theory.md §6.2, eq. 6.3b).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum SurfacePressure {
+    /// `P_i = 0` at the surface particle's centre (eq. 6.3; Zhang et al. 2018; Shao & Lo 2003),
+    /// which lies about `Δx/2` inside the water: the pressure field is that of a surface `Δx/2`
+    /// lower.
+    AtParticles,
+    /// `P = 0` at the surface itself, `d_i` outside the particle's centre, to first order:
+    /// `P_i + d_i·(∇P)_i = 0` with the Ma (2008) gradient of eq. 3.5 and
+    /// `d_i = −offset Δx f_i / max(|f_i|, f_0)` (eq. 6.3b), `f_i` the first moment of eq. 4.2.
+    AtSurface {
+        /// Distance from a surface particle's centre to the surface, in particle spacings [-]
+        /// (0.5: each particle stands for a cell of side `Δx` around it).
+        offset: Real,
+    },
+}
+
+/// `f_0` of eq. 6.3b [-]: below this norm of the first moment (a particle in a thin sheet or a
+/// splash, whose support is cut on several sides) the surface offset shrinks in proportion, so
+/// an ill-defined normal carries no weight. It is the mixed rule's default `γ_f`, about half the
+/// first moment of a flat surface's top layer (0.232; docs/theory.md §4).
+pub const SURFACE_NORMAL_MOMENT: Real = 0.10;
+
+/// The surface offset `d_i` of eq. 6.3b \[m\] for a particle whose first moment is `f` (eq. 4.2):
+/// `offset Δx` along the outward normal `−f/|f|`, shortened where `|f| < f_0`.
+pub fn surface_offset<const D: usize>(f: &Vector<D>, offset: Real, spacing: Real) -> Vector<D> {
+    -f * (offset * spacing / f.norm().max(SURFACE_NORMAL_MOMENT))
+}
+
 /// First moment `f_i = Σ_{j≠i} (r_j − r_i) W_ij / (h Σ_j W_ij)` (self included below) [-].
 pub fn first_moment<const D: usize>(
     list: &NeighborList<D>,

@@ -6,6 +6,7 @@
 //! |---|---|
 //! | interior fluid | `Σ_j a_ij (P_i − P_j) = −b_i` (Shao–Lo Laplacian, eq. 3.4) |
 //! | free-surface fluid, dry wall | `P_i = 0` |
+//! | free-surface fluid, `SurfacePressure::AtSurface` | `P_i + d_i·M_i⁻¹ Σ_j B_ij (P_j − P_i) = 0` (eq. 6.3b) |
 //! | wet wall, `NeumannGradient` | `−n·M⁻¹ Σ_{j∈F∪W_wet} B_wj (P_j − P_w) = −ρ0 (n·g − n·U̇)` |
 //! | wet wall, `LaplacianRow` | as an interior fluid row, with its own source `b_w` |
 //! | dummy | `P_d − P_w(d) = ρ0 (g − U̇)·(r_d − r_w(d))` |
@@ -20,11 +21,14 @@
 use super::csr::Csr;
 use crate::boundary::wall_rows::{self, WallRow};
 use crate::boundary::{Extrapolation, WallCondition};
+use crate::fluid::free_surface::{first_moment, surface_offset, SurfacePressure};
 use crate::math::{accumulate, par_rows_mut, Real, Vector};
 use crate::neighbors::{NeighborList, PairGeometry};
 use crate::particles::{ParticleKind, Particles};
 use crate::sph::kernel::Kernel;
-use crate::sph::operators::{laplacian_coefficient, Correction, DensityField};
+use crate::sph::operators::{
+    laplacian_coefficient, ma_weight, moment_inverse, Correction, DensityField,
+};
 use rayon::prelude::*;
 
 /// What a PPE row imposes (decided once per step, read by both assembly passes).
@@ -41,6 +45,8 @@ pub enum RowKind {
     Extrapolation,
     /// Dummy row tied to its wall partner.
     Dummy,
+    /// `P = 0` carried from the surface to the particle by the corrected gradient (eq. 6.3b).
+    Surface,
     /// Divergence row of the exact projection (eq. 6.7): an interior fluid particle, or a wall
     /// particle with its dummies. Only [`Assembly::assemble_exact`] writes it.
     Divergence,
@@ -59,6 +65,10 @@ pub struct AssemblyParams<const D: usize> {
     pub extrapolation: Extrapolation,
     /// Corrected-gradient settings (guard `ε_M`, regularisation `η²`).
     pub correction: Correction,
+    /// Where the free-surface particles put `P = 0`.
+    pub surface: SurfacePressure,
+    /// Particle spacing `Δx` \[m\] (the surface offset of eq. 6.3b is given in spacings).
+    pub spacing: Real,
 }
 
 /// Reusable assembly buffers.
@@ -104,7 +114,7 @@ impl Assembly {
         let wet = &self.wet;
         self.kinds.resize(n, RowKind::Dirichlet);
         self.kinds.par_iter_mut().enumerate().for_each(|(i, kind)| {
-            *kind = row_kind(params, list, particles, wet, side, i);
+            *kind = row_kind(params, kernel, list, particles, wet, side, i);
         });
         // Row lengths into `row_ptr[1..]`, then summed in place into the offsets.
         let row_ptr = &mut self.matrix.row_ptr;
@@ -181,6 +191,20 @@ impl Assembly {
                     *rhs =
                         wall_rows::normal_extrapolation_row(row, w, eta2, rho0, a_dyn, cols, vals);
                 }
+                RowKind::Surface => {
+                    let row = SurfaceRow::new(params, kernel, list, i)
+                        .expect("row_kind checked the surface row");
+                    let kept = list.row(i).iter().filter(|(_, g)| stores_surface(g));
+                    let mut diag = 1.0;
+                    for (k, (j, g)) in kept.enumerate() {
+                        let c = row.coefficient(&g, params.correction.eta2);
+                        cols[k + 1] = j as u32;
+                        vals[k + 1] = c;
+                        diag -= c;
+                    }
+                    vals[0] = diag;
+                    *rhs = 0.0;
+                }
                 RowKind::Divergence => {
                     unreachable!("row_kind never yields an exact-projection row")
                 }
@@ -223,9 +247,57 @@ fn stores<const D: usize>(
 ) -> bool {
     match kind {
         RowKind::Laplacian => g.f() != 0.0,
+        RowKind::Surface => stores_surface(g),
         RowKind::Neumann => wall(particles, wet, side, i).stores_neumann(j, g),
         RowKind::Extrapolation => wall(particles, wet, side, i).stores_extrapolation(j, g),
         RowKind::Dirichlet | RowKind::Dummy | RowKind::Divergence => false,
+    }
+}
+
+/// Whether neighbour `g` has a weight `B_ij` in the corrected gradient of a surface row.
+fn stores_surface<const D: usize>(g: &PairGeometry<D>) -> bool {
+    g.w() > 0.0 && g.r2() > 0.0
+}
+
+/// The surface row of eq. 6.3b at fluid particle `i`: `P_i + Σ_j c_ij (P_j − P_i) = 0` with
+/// `c_ij = d_i·M_i⁻¹ B_ij`, over every neighbour (fluid, wall, dummy), as the corrector's
+/// gradient (eq. 3.5) is.
+struct SurfaceRow<const D: usize> {
+    /// `M_i⁻ᵀ d_i` \[m\]: `c_ij` is its dot product with `B_ij`.
+    weight: Vector<D>,
+}
+
+impl<const D: usize> SurfaceRow<D> {
+    /// The row of particle `i`, or `None` where it would not be diagonally dominant: the moment
+    /// matrix fails the guard `ε_M`, or the positive `c_ij` (neighbours that the offset points
+    /// towards) sum to more than ½, so that `1 − Σ c_ij < Σ |c_ij|`. Such a particle keeps
+    /// `P_i = 0`.
+    fn new(
+        params: &AssemblyParams<D>,
+        kernel: &Kernel<D>,
+        list: &NeighborList<D>,
+        i: usize,
+    ) -> Option<Self> {
+        let SurfacePressure::AtSurface { offset } = params.surface else {
+            return None;
+        };
+        let row = list.row(i);
+        let minv = moment_inverse(row, |_| true, params.correction)?;
+        let d = surface_offset(&first_moment(list, kernel, i), offset, params.spacing);
+        let surface = Self {
+            weight: minv.transpose() * d,
+        };
+        let pulling: Real = row
+            .iter()
+            .filter(|(_, g)| stores_surface(g))
+            .map(|(_, g)| surface.coefficient(&g, params.correction.eta2).max(0.0))
+            .sum();
+        (pulling <= 0.5).then_some(surface)
+    }
+
+    /// `c_ij = d_i·M_i⁻¹ B_ij` [-].
+    fn coefficient(&self, g: &PairGeometry<D>, eta2: Real) -> Real {
+        self.weight.dot(&ma_weight(g, eta2))
     }
 }
 
@@ -248,6 +320,7 @@ fn wall<'a, const D: usize>(
 /// model ([`wall_rows::row_kind`]).
 fn row_kind<const D: usize>(
     params: &AssemblyParams<D>,
+    kernel: &Kernel<D>,
     list: &NeighborList<D>,
     particles: &Particles<D>,
     wet: &[bool],
@@ -259,7 +332,10 @@ fn row_kind<const D: usize>(
         ParticleKind::Dummy => RowKind::Dummy,
         ParticleKind::Fluid => {
             if particles.free_surface[i] {
-                RowKind::Dirichlet
+                match SurfaceRow::new(params, kernel, list, i) {
+                    Some(_) => RowKind::Surface,
+                    None => RowKind::Dirichlet,
+                }
             } else {
                 RowKind::Laplacian
             }
@@ -270,5 +346,64 @@ fn row_kind<const D: usize>(
             row,
             wall(particles, wet, side, i),
         ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::fluid::free_surface::SurfacePressure;
+    use crate::math::Real;
+    use crate::particles::lattice::build;
+    use crate::simulation::Simulation;
+
+    /// Steps of 1 ms taken before the pressures are read: the first step's pressure is not yet
+    /// hydrostatic (1.47 ρ0 g at mid-depth in the first, from the start at `P = 0`); by 0.1 s it is.
+    const STEPS: usize = 100;
+
+    /// The still tank of [`crate::simulation::test_tank`] (water H = 0.4 m deep, Δx = 0.05 m)
+    /// after [`STEPS`] steps with the surface condition `surface`: the mean pressure of the flagged
+    /// surface particles away from the side walls, and that of the fluid particles at mid-depth
+    /// (z = 0.225 m), with the ρ0 |g| of the tank \[Pa\].
+    fn still_tank(surface: SurfacePressure) -> (Real, Real) {
+        let (geometry, mut params) = crate::simulation::test_tank(0.05);
+        params.method.surface_pressure = surface;
+        let mut sim = Simulation::new(params, build(&geometry, 1000.0));
+        for _ in 0..STEPS {
+            sim.step().expect("the still tank steps");
+        }
+        let p = &sim.particles;
+        let mean = |keep: &dyn Fn(usize) -> bool| {
+            let v: Vec<Real> = p
+                .fluid()
+                .filter(|&i| keep(i))
+                .map(|i| p.pressure[i])
+                .collect();
+            assert!(!v.is_empty());
+            v.iter().sum::<Real>() / v.len() as Real
+        };
+        let inner = |i: usize| (0.2..0.8).contains(&p.position[i][0]);
+        let top = mean(&|i| inner(i) && p.free_surface[i]);
+        let middle = mean(&|i| inner(i) && (p.position[i][1] - 0.225).abs() < 0.01);
+        (top, middle)
+    }
+
+    /// Eq. 6.3 puts `P = 0` at the top layer's centres (z = H − Δx/2), eq. 6.3b on the surface
+    /// z = H: at mid-depth the first reads ρ0 g (H − Δx/2 − z), the second ρ0 g (H − z), and the
+    /// top layer ρ0 g Δx/2 = 245 Pa. The tolerance, 1 % of ρ0 g (H − z) = 18 Pa, is a tenth of the
+    /// offset's effect.
+    #[test]
+    fn the_surface_row_puts_zero_pressure_on_the_surface() {
+        let rho_g = 1000.0 * 9.81;
+        let (h, dx, z) = (0.4, 0.05, 0.225);
+        let tol = 0.01 * rho_g * (h - z);
+        let (top, middle) = still_tank(SurfacePressure::AtParticles);
+        assert!(top.abs() < 1e-6, "{top}");
+        assert!(
+            (middle - rho_g * (h - 0.5 * dx - z)).abs() < tol,
+            "{middle}"
+        );
+        let (top, middle) = still_tank(SurfacePressure::AtSurface { offset: 0.5 });
+        assert!((top - rho_g * 0.5 * dx).abs() < tol, "{top}");
+        assert!((middle - rho_g * (h - z)).abs() < tol, "{middle}");
     }
 }

@@ -4,7 +4,7 @@
 
 use crate::boundary::Collision;
 use crate::boundary::{Extrapolation, WallCondition};
-use crate::fluid::free_surface::FreeSurface;
+use crate::fluid::free_surface::{FreeSurface, SurfacePressure};
 use crate::fluid::shifting::Shifting;
 use crate::fluid::turbulence::Turbulence;
 use crate::math::Real;
@@ -39,6 +39,8 @@ pub struct Method {
     pub moment_guard: Real,
     /// Free-surface detection rule.
     pub free_surface: FreeSurface,
+    /// Where the surface particles put `P = 0` (eq. 6.3b).
+    pub surface_pressure: SurfacePressure,
     /// Wall-row formulation of the PPE.
     pub wall: WallCondition,
     /// Form of the wall rows that extrapolate from the fluid (waterline and fallback rows).
@@ -65,14 +67,16 @@ pub enum Stabilization {
     /// The hybrid scheme (default): the mixed source with a relaxation time (docs/theory.md
     /// eq. 6.1b; `α = 0.05` at the reference step), Ma (2008) corrected gradient,
     /// free-surface-aware Lind et al. (2012) shifting with the velocity-scaled coefficient of
-    /// Skillen et al. (2013), and the pair-collision model (Lee et al. 2011).
+    /// Skillen et al. (2013), the pair-collision model (Lee et al. 2011), and `P = 0` on the
+    /// free surface, `Δx/2` outside the surface particles (eq. 6.3b).
     #[default]
     Hybrid,
     /// The hybrid scheme with the paper's source: the mixed source with a fixed `α = 0.05` per
-    /// step (Zhang et al. 2018), whose density-invariant pressure grows as `1/Δt²`.
+    /// step (Zhang et al. 2018), whose density-invariant pressure grows as `1/Δt²`, and the
+    /// paper's `P = 0` at the surface particles' centres (eq. 6.3).
     Zhang2018,
     /// The plain Shao & Lo (2003) scheme: density-invariant source, standard antisymmetric
-    /// gradient, no shifting, no collision model.
+    /// gradient, no shifting, no collision model, `P = 0` at the surface particles (eq. 6.3).
     None,
 }
 
@@ -102,6 +106,15 @@ impl Stabilization {
         }
     }
 
+    /// Surface condition of the preset: `P = 0` on the surface (eq. 6.3b) for the hybrid
+    /// scheme, at the surface particles' centres (eq. 6.3) for the paper's and Shao & Lo's.
+    pub fn surface_pressure(self) -> SurfacePressure {
+        match self {
+            Stabilization::Hybrid => SurfacePressure::AtSurface { offset: 0.5 },
+            Stabilization::Zhang2018 | Stabilization::None => SurfacePressure::AtParticles,
+        }
+    }
+
     /// Collision model of the preset.
     pub fn collision(self) -> Collision {
         match self {
@@ -121,6 +134,7 @@ impl Method {
             divergence: Divergence::default(),
             moment_guard: DEFAULT_MOMENT_GUARD,
             free_surface: FreeSurface::default(),
+            surface_pressure: stabilization.surface_pressure(),
             wall: WallCondition::default(),
             wall_extrapolation: Extrapolation::default(),
             density: OperatorDensity::default(),
@@ -144,16 +158,20 @@ mod tests {
         assert_eq!(h.source, Source::default());
         assert!(matches!(h.source, Source::Relaxed { .. }));
         assert_eq!(n.source, Source::DensityInvariant);
-        // The paper's preset differs from the hybrid one in the source only.
+        // The paper's preset differs from the hybrid one in the source and the surface
+        // condition only.
         let z = Method::preset(Stabilization::Zhang2018);
         assert_eq!(z.source, Source::Mixed { alpha: 0.05 });
+        assert_eq!(z.surface_pressure, SurfacePressure::AtParticles);
         assert_eq!(
             Method {
                 source: h.source,
+                surface_pressure: h.surface_pressure,
                 ..z
             },
             h
         );
+        assert_ne!(h.surface_pressure, n.surface_pressure);
         assert_ne!(h.gradient, n.gradient);
         assert_eq!(n.shifting, Shifting::None);
         assert!(matches!(h.shifting, Shifting::Lind2012 { .. }));

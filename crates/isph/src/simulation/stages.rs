@@ -287,6 +287,8 @@ impl<const D: usize> Simulation<D> {
             wall: self.params.method.wall,
             extrapolation: self.params.method.wall_extrapolation,
             correction: self.correction(),
+            surface: self.params.method.surface_pressure,
+            spacing: self.params.spacing,
         };
         let mut assembly = std::mem::take(&mut self.scratch.assembly);
         assembly.assemble(
