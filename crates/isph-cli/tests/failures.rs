@@ -150,7 +150,8 @@ checkpoint_interval = 0.03
 #[test]
 fn a_failure_keeps_its_last_valid_step_and_a_checkpoint_to_restart_from() {
     // A velocity scale of 0.04 m/s puts the blow-up guard at 2 m/s, which the surge front of
-    // the 0.3 m column passes in its 96th step (t ≈ 0.095 s).
+    // the 0.3 m column passes in its 154th step (t ≈ 0.153 s; in its 96th with P = 0 at the
+    // surface particles' centres).
     let dir = temp_dir("last-valid");
     let case = parse(&fast_column());
     let first = format!(
@@ -172,13 +173,24 @@ fn a_failure_keeps_its_last_valid_step_and_a_checkpoint_to_restart_from() {
             .unwrap()
     };
     let last = step(&first);
+    // The checkpoint it was rebuilt from: the newest restart point before the failure (restart
+    // points fall every 50 steps, the reorder interval).
+    let at = first.find(" holds step ").expect("the checkpoint is named") + 12;
+    let checkpoint: usize = first[at..]
+        .split(|c: char| !c.is_ascii_digit())
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
     assert!(
-        last > 50,
-        "the failure comes after the first checkpoint: {first}"
+        checkpoint >= 50 && last > checkpoint,
+        "the failure comes after a checkpoint: {first}"
     );
     assert!(
-        first.contains(&format!("repeating {} steps from", last - 50))
-            && first.contains("checkpoint_0000000050.isph holds step 50"),
+        first.contains(&format!("repeating {} steps from", last - checkpoint))
+            && first.contains(&format!(
+                "checkpoint_{checkpoint:010}.isph holds step {checkpoint}"
+            )),
         "{first}"
     );
     // The run wrote a frame after every step; its last is the last valid step.
@@ -209,7 +221,7 @@ fn a_failure_keeps_its_last_valid_step_and_a_checkpoint_to_restart_from() {
     let again = format!("{:#}", run(&case, &options).unwrap_err());
     assert_eq!(step(&again), last, "{again}");
     assert!(
-        again.contains(&format!("repeating {} steps", last - 50)),
+        again.contains(&format!("repeating {} steps", last - checkpoint)),
         "{again}"
     );
     for (f, before) in ["diagnostics.csv", "probes.csv"].iter().zip(&tables) {
