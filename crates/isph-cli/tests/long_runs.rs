@@ -122,6 +122,7 @@ fn still_water_stays_regular_for_sixty_seconds() {
         ke_last <= 2.0 * ke_first.max(1e-9),
         "KE grew from {ke_first} to {ke_last}"
     );
-    // And the pressure stays hydrostatic (2 %: the surface Dirichlet condition sits Δx/2 low).
+    // And the pressure stays hydrostatic (2 %: the Δx/2 offset that P = 0 at the surface
+    // particles' centres would leave at this spacing; eq. 6.3b puts it on the surface).
     assert!((bed_last - 1.0).abs() < 0.02, "bed pressure {bed_last} ρgH");
 }
