@@ -51,7 +51,8 @@ pub enum SurfacePressure {
     AtParticles,
     /// `P = 0` at the surface itself, `d_i` outside the particle's centre, to first order:
     /// `P_i + d_i·(∇P)_i = 0` with the Ma (2008) gradient of eq. 3.5 and
-    /// `d_i = −offset Δx f_i / max(|f_i|, f_0)` (eq. 6.3b), `f_i` the first moment of eq. 4.2.
+    /// `|d_i| = offset Δx |f_i| / max(|f_i|, f_0)` (eq. 6.3b), `f_i` the first moment of eq. 4.2,
+    /// along the last step's `−∇P` (eq. 6.3c) or else along `−f_i`.
     AtSurface {
         /// Distance from a surface particle's centre to the surface, in particle spacings [-]
         /// (0.5: each particle stands for a cell of side `Δx` around it).

@@ -6,7 +6,7 @@
 //! |---|---|
 //! | interior fluid | `Σ_j a_ij (P_i − P_j) = −b_i` (Shao–Lo Laplacian, eq. 3.4) |
 //! | free-surface fluid, dry wall | `P_i = 0` |
-//! | free-surface fluid, `SurfacePressure::AtSurface` | `P_i + d_i·M_i⁻¹ Σ_j B_ij (P_j − P_i) = 0` (eq. 6.3b) |
+//! | free-surface fluid, `SurfacePressure::AtSurface` | `P_i + d_i·M_i⁻¹ Σ_j B_ij (P_j − P_i) = 0` (eqs. 6.3b–c) |
 //! | wet wall, `NeumannGradient` | `−n·M⁻¹ Σ_{j∈F∪W_wet} B_wj (P_j − P_w) = −ρ0 (n·g − n·U̇)` |
 //! | wet wall, `LaplacianRow` | as an interior fluid row, with its own source `b_w` |
 //! | dummy | `P_d − P_w(d) = ρ0 (g − U̇)·(r_d − r_w(d))` |
@@ -27,7 +27,7 @@ use crate::neighbors::{NeighborList, PairGeometry};
 use crate::particles::{ParticleKind, Particles};
 use crate::sph::kernel::Kernel;
 use crate::sph::operators::{
-    laplacian_coefficient, ma_weight, moment_inverse, Correction, DensityField,
+    laplacian_coefficient, ma_weight, moment_inverse, scalar_gradient, Correction, DensityField,
 };
 use rayon::prelude::*;
 
@@ -192,7 +192,7 @@ impl Assembly {
                         wall_rows::normal_extrapolation_row(row, w, eta2, rho0, a_dyn, cols, vals);
                 }
                 RowKind::Surface => {
-                    let row = SurfaceRow::new(params, kernel, list, i)
+                    let row = SurfaceRow::new(params, kernel, list, particles, i)
                         .expect("row_kind checked the surface row");
                     let kept = list.row(i).iter().filter(|(_, g)| stores_surface(g));
                     let mut diag = 1.0;
@@ -254,6 +254,19 @@ fn stores<const D: usize>(
     }
 }
 
+/// The offset `d_i` of eq. 6.3c: its length from the first moment (`geometric`, eq. 6.3b), its
+/// direction down the last step's pressure gradient `last`, which is normal to a
+/// surface on which `P = 0` and, unlike the first moment, is not tilted by the wall particles
+/// beside a surface particle at a wall. The geometric direction stays where there is no last
+/// gradient (the first step, a guard failure, `∇P = 0`) or where the two point into different
+/// half-spaces (suction under the surface).
+fn surface_direction<const D: usize>(geometric: Vector<D>, last: Option<Vector<D>>) -> Vector<D> {
+    match last {
+        Some(g) if g.dot(&geometric) < 0.0 => g * (-geometric.norm() / g.norm()),
+        _ => geometric,
+    }
+}
+
 /// Whether neighbour `g` has a weight `B_ij` in the corrected gradient of a surface row.
 fn stores_surface<const D: usize>(g: &PairGeometry<D>) -> bool {
     g.w() > 0.0 && g.r2() > 0.0
@@ -271,11 +284,12 @@ impl<const D: usize> SurfaceRow<D> {
     /// The row of particle `i`, or `None` where it would not be diagonally dominant: the moment
     /// matrix fails the guard `ε_M`, or the positive `c_ij` (neighbours that the offset points
     /// towards) sum to more than ½, so that `1 − Σ c_ij < Σ |c_ij|`. Such a particle keeps
-    /// `P_i = 0`.
+    /// `P_i = 0`. The pressures in `particles` are the last step's (the solve's warm start).
     fn new(
         params: &AssemblyParams<D>,
         kernel: &Kernel<D>,
         list: &NeighborList<D>,
+        particles: &Particles<D>,
         i: usize,
     ) -> Option<Self> {
         let SurfacePressure::AtSurface { offset } = params.surface else {
@@ -283,7 +297,9 @@ impl<const D: usize> SurfaceRow<D> {
         };
         let row = list.row(i);
         let minv = moment_inverse(row, |_| true, params.correction)?;
-        let d = surface_offset(&first_moment(list, kernel, i), offset, params.spacing);
+        let geometric = surface_offset(&first_moment(list, kernel, i), offset, params.spacing);
+        let last = scalar_gradient(row, &particles.pressure, i, |_| true, params.correction);
+        let d = surface_direction(geometric, last);
         let surface = Self {
             weight: minv.transpose() * d,
         };
@@ -332,7 +348,7 @@ fn row_kind<const D: usize>(
         ParticleKind::Dummy => RowKind::Dummy,
         ParticleKind::Fluid => {
             if particles.free_surface[i] {
-                match SurfaceRow::new(params, kernel, list, i) {
+                match SurfaceRow::new(params, kernel, list, particles, i) {
                     Some(_) => RowKind::Surface,
                     None => RowKind::Dirichlet,
                 }
@@ -362,9 +378,9 @@ mod tests {
 
     /// The still tank of [`crate::simulation::test_tank`] (water H = 0.4 m deep, Δx = 0.05 m)
     /// after [`STEPS`] steps with the surface condition `surface`: the mean pressure of the flagged
-    /// surface particles away from the side walls, and that of the fluid particles at mid-depth
-    /// (z = 0.225 m), with the ρ0 |g| of the tank \[Pa\].
-    fn still_tank(surface: SurfacePressure) -> (Real, Real) {
+    /// surface particles away from the side walls, that of the fluid particles at mid-depth
+    /// (z = 0.225 m), and the pressure of the surface particle beside the left wall \[Pa\].
+    fn still_tank(surface: SurfacePressure) -> (Real, Real, Real) {
         let (geometry, mut params) = crate::simulation::test_tank(0.05);
         params.method.surface_pressure = surface;
         let mut sim = Simulation::new(params, build(&geometry, 1000.0));
@@ -384,26 +400,33 @@ mod tests {
         let inner = |i: usize| (0.2..0.8).contains(&p.position[i][0]);
         let top = mean(&|i| inner(i) && p.free_surface[i]);
         let middle = mean(&|i| inner(i) && (p.position[i][1] - 0.225).abs() < 0.01);
-        (top, middle)
+        let corner = mean(&|i| p.free_surface[i] && p.position[i][0] < 0.05);
+        (top, middle, corner)
     }
 
     /// Eq. 6.3 puts `P = 0` at the top layer's centres (z = H − Δx/2), eq. 6.3b on the surface
     /// z = H: at mid-depth the first reads ρ0 g (H − Δx/2 − z), the second ρ0 g (H − z), and the
     /// top layer ρ0 g Δx/2 = 245 Pa. The tolerance, 1 % of ρ0 g (H − z) = 18 Pa, is a tenth of the
-    /// offset's effect.
+    /// offset's effect. The surface particle beside the wall reads as those in the middle to 1 Pa:
+    /// with the first moment's direction for the offset (eq. 6.3b without eq. 6.3c), tilted by the
+    /// wall particles above the water, it read 237.6 Pa against 244.5 Pa.
     #[test]
     fn the_surface_row_puts_zero_pressure_on_the_surface() {
         let rho_g = 1000.0 * 9.81;
         let (h, dx, z) = (0.4, 0.05, 0.225);
         let tol = 0.01 * rho_g * (h - z);
-        let (top, middle) = still_tank(SurfacePressure::AtParticles);
+        let (top, middle, _) = still_tank(SurfacePressure::AtParticles);
         assert!(top.abs() < 1e-6, "{top}");
         assert!(
             (middle - rho_g * (h - 0.5 * dx - z)).abs() < tol,
             "{middle}"
         );
-        let (top, middle) = still_tank(SurfacePressure::AtSurface { offset: 0.5 });
+        let (top, middle, corner) = still_tank(SurfacePressure::AtSurface { offset: 0.5 });
         assert!((top - rho_g * 0.5 * dx).abs() < tol, "{top}");
         assert!((middle - rho_g * (h - z)).abs() < tol, "{middle}");
+        assert!(
+            (corner - top).abs() < 1.0,
+            "beside the wall {corner}, middle {top}"
+        );
     }
 }
