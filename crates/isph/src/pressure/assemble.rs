@@ -87,9 +87,21 @@ pub struct Assembly {
     pub dummy_start: Vec<usize>,
     /// Dummy indices grouped by wall partner (exact projection).
     pub dummy_list: Vec<u32>,
+    /// The pressures at the start of the step, `P^n` \[Pa\] ([`Assembly::keep_last_pressure`]):
+    /// eq. 6.3c takes the surface rows' direction from them, so that the re-assemblies of the
+    /// body coupling (§12.4) keep the rows of the step's first assembly. Empty, or of another
+    /// length than the particles, it is not used (the first moment's direction stays).
+    pub last_pressure: Vec<Real>,
 }
 
 impl Assembly {
+    /// Keeps the step's starting pressures `P^n` for the surface rows (eq. 6.3c); called once a
+    /// step, before its first assembly.
+    pub fn keep_last_pressure(&mut self, pressure: &[Real]) {
+        self.last_pressure.clear();
+        self.last_pressure.extend_from_slice(pressure);
+    }
+
     /// Assembles the PPE at the predicted configuration cached in `list`, with source `b`
     /// [s⁻²] for the Laplacian rows and operator density `density`.
     pub fn assemble<const D: usize>(
@@ -112,9 +124,10 @@ impl Assembly {
             };
         });
         let wet = &self.wet;
+        let last = (self.last_pressure.len() == n).then_some(&self.last_pressure[..]);
         self.kinds.resize(n, RowKind::Dirichlet);
         self.kinds.par_iter_mut().enumerate().for_each(|(i, kind)| {
-            *kind = row_kind(params, kernel, list, particles, wet, side, i);
+            *kind = row_kind(params, kernel, list, particles, last, wet, side, i);
         });
         // Row lengths into `row_ptr[1..]`, then summed in place into the offsets.
         let row_ptr = &mut self.matrix.row_ptr;
@@ -192,7 +205,7 @@ impl Assembly {
                         wall_rows::normal_extrapolation_row(row, w, eta2, rho0, a_dyn, cols, vals);
                 }
                 RowKind::Surface => {
-                    let row = SurfaceRow::new(params, kernel, list, particles, i)
+                    let row = SurfaceRow::new(params, kernel, list, last, i)
                         .expect("row_kind checked the surface row");
                     let kept = list.row(i).iter().filter(|(_, g)| stores_surface(g));
                     let mut diag = 1.0;
@@ -284,12 +297,12 @@ impl<const D: usize> SurfaceRow<D> {
     /// The row of particle `i`, or `None` where it would not be diagonally dominant: the moment
     /// matrix fails the guard `ε_M`, or the positive `c_ij` (neighbours that the offset points
     /// towards) sum to more than ½, so that `1 − Σ c_ij < Σ |c_ij|`. Such a particle keeps
-    /// `P_i = 0`. The pressures in `particles` are the last step's (the solve's warm start).
+    /// `P_i = 0`. `last` holds the step's starting pressures `P^n` (eq. 6.3c).
     fn new(
         params: &AssemblyParams<D>,
         kernel: &Kernel<D>,
         list: &NeighborList<D>,
-        particles: &Particles<D>,
+        last: Option<&[Real]>,
         i: usize,
     ) -> Option<Self> {
         let SurfacePressure::AtSurface { offset } = params.surface else {
@@ -298,8 +311,8 @@ impl<const D: usize> SurfaceRow<D> {
         let row = list.row(i);
         let minv = moment_inverse(row, |_| true, params.correction)?;
         let geometric = surface_offset(&first_moment(list, kernel, i), offset, params.spacing);
-        let last = scalar_gradient(row, &particles.pressure, i, |_| true, params.correction);
-        let d = surface_direction(geometric, last);
+        let gradient = last.and_then(|p| scalar_gradient(row, p, i, |_| true, params.correction));
+        let d = surface_direction(geometric, gradient);
         let surface = Self {
             weight: minv.transpose() * d,
         };
@@ -334,11 +347,13 @@ fn wall<'a, const D: usize>(
 
 /// Decides what row `i` imposes (see the module table); a wall row is decided by its wall
 /// model ([`wall_rows::row_kind`]).
+#[allow(clippy::too_many_arguments)]
 fn row_kind<const D: usize>(
     params: &AssemblyParams<D>,
     kernel: &Kernel<D>,
     list: &NeighborList<D>,
     particles: &Particles<D>,
+    last: Option<&[Real]>,
     wet: &[bool],
     side: Real,
     i: usize,
@@ -348,7 +363,7 @@ fn row_kind<const D: usize>(
         ParticleKind::Dummy => RowKind::Dummy,
         ParticleKind::Fluid => {
             if particles.free_surface[i] {
-                match SurfaceRow::new(params, kernel, list, particles, i) {
+                match SurfaceRow::new(params, kernel, list, last, i) {
                     Some(_) => RowKind::Surface,
                     None => RowKind::Dirichlet,
                 }
