@@ -306,7 +306,7 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
     }
     // The surface offset is a fraction of the cell a surface particle stands for. The exact
     // projection's rows (eq. 6.7) have no surface particles among their unknowns.
-    if let SurfacePressure::AtSurface { offset } = m.surface_pressure() {
+    if let SurfacePressure::AtSurface { offset, .. } = m.surface_pressure() {
         in_range(
             "method.surface_pressure.at_surface.offset",
             offset,

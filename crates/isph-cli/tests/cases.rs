@@ -113,14 +113,10 @@ fn dam_break_front_follows_martin_moyce() {
     for (t, z) in martin_moyce_front().into_iter().filter(|&(t, _)| t <= 2.5) {
         let sim_z = interpolate(&series, t).expect("simulated front covers the table");
         worst = worst.max((sim_z - z).abs());
-        // The experiment lags at early times (the removal of the gate, friction at the walls),
-        // so the simulation leads. Tolerance 0.35 in Z for T ≤ 2.5, loosened from the 0.3 of
-        // issue 3: with P = 0 at the surface particles (eq. 6.3) the largest lead was 0.26, with
-        // P = 0 on the surface (eqs. 6.3b–c, the default since record 0042) it is 0.32 at
-        // T = 1.83, 0.31 on a 0.1 T moving mean (docs/decisions/0042). This test checks that the
-        // front is in the right place; the validation gate (0.15, failed by both) judges it.
+        // Tolerance from the issue: 0.3 in Z for T ≤ 2.5. The experiment lags at early times
+        // (the removal of the gate, friction at the walls), so the simulation leads.
         assert!(
-            (sim_z - z).abs() <= 0.35,
+            (sim_z - z).abs() <= 0.3,
             "T = {t}: simulated Z = {sim_z:.3}, experiment {z}"
         );
     }
@@ -492,10 +488,13 @@ fn individual_method_keys_override_the_preset() {
     assert_eq!(paper.shifting, hybrid.shifting);
     // The surface condition: on the surface for the hybrid preset, at the particles for the
     // paper's and, whatever the preset, with the exact projection (whose rows keep it there).
-    use isph::fluid::free_surface::SurfacePressure;
+    use isph::fluid::free_surface::{SurfaceDirection, SurfacePressure};
     assert_eq!(
         hybrid.surface_pressure,
-        SurfacePressure::AtSurface { offset: 0.5 }
+        SurfacePressure::AtSurface {
+            offset: 0.5,
+            direction: SurfaceDirection::FirstMoment
+        }
     );
     assert_eq!(paper.surface_pressure, SurfacePressure::AtParticles);
     let exact = dam_break_method("projection = { exact = { laplacian_weight = 0.1 } }");

@@ -52,12 +52,26 @@ pub enum SurfacePressure {
     /// `P = 0` at the surface itself, `d_i` outside the particle's centre, to first order:
     /// `P_i + d_i·(∇P)_i = 0` with the Ma (2008) gradient of eq. 3.5 and
     /// `|d_i| = offset Δx |f_i| / max(|f_i|, f_0)` (eq. 6.3b), `f_i` the first moment of eq. 4.2,
-    /// along the last step's `−∇P` (eq. 6.3c) or else along `−f_i`.
+    /// along `−f_i` or the last step's `−∇P` (eq. 6.3c, [`SurfaceDirection`]).
     AtSurface {
         /// Distance from a surface particle's centre to the surface, in particle spacings [-]
         /// (0.5: each particle stands for a cell of side `Δx` around it).
         offset: Real,
+        /// Direction of the offset (default: the first moment's).
+        #[serde(default)]
+        direction: SurfaceDirection,
     },
+}
+
+/// Direction of the surface offset `d_i` of eq. 6.3b (the `direction` key of `at_surface`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum SurfaceDirection {
+    /// Along `−f_i`, the first moment of eq. 4.2 (default).
+    #[default]
+    FirstMoment,
+    /// Along the step's starting `−∇P^n` where it has one (eq. 6.3c), else the first moment's.
+    PressureGradient,
 }
 
 /// `f_0` of eq. 6.3b [-]: below this norm of the first moment (a particle in a thin sheet or a

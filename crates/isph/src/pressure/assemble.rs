@@ -21,7 +21,7 @@
 use super::csr::Csr;
 use crate::boundary::wall_rows::{self, WallRow};
 use crate::boundary::{Extrapolation, WallCondition};
-use crate::fluid::free_surface::{first_moment, surface_offset, SurfacePressure};
+use crate::fluid::free_surface::{first_moment, surface_offset, SurfaceDirection, SurfacePressure};
 use crate::math::{accumulate, par_rows_mut, Real, Vector};
 use crate::neighbors::{NeighborList, PairGeometry};
 use crate::particles::{ParticleKind, Particles};
@@ -271,11 +271,18 @@ fn stores<const D: usize>(
 /// direction down the last step's pressure gradient `last`, which is normal to a
 /// surface on which `P = 0` and, unlike the first moment, is not tilted by the wall particles
 /// beside a surface particle at a wall. The geometric direction stays where there is no last
-/// gradient (the first step, a guard failure, `∇P = 0`) or where the two point into different
-/// half-spaces (suction under the surface).
-fn surface_direction<const D: usize>(geometric: Vector<D>, last: Option<Vector<D>>) -> Vector<D> {
+/// gradient (the first step, a guard failure), where it is at most `floor` \[Pa/m\] (it has no
+/// direction: a splash particle in free fall had 10⁻¹⁶⁴ Pa/m, whose norm underflows to 0), or
+/// where the two point into different half-spaces (suction under the surface).
+fn surface_direction<const D: usize>(
+    geometric: Vector<D>,
+    last: Option<Vector<D>>,
+    floor: Real,
+) -> Vector<D> {
     match last {
-        Some(g) if g.dot(&geometric) < 0.0 => g * (-geometric.norm() / g.norm()),
+        Some(g) if g.norm() > floor && g.norm().is_finite() && g.dot(&geometric) < 0.0 => {
+            g * (-geometric.norm() / g.norm())
+        }
         _ => geometric,
     }
 }
@@ -305,14 +312,18 @@ impl<const D: usize> SurfaceRow<D> {
         last: Option<&[Real]>,
         i: usize,
     ) -> Option<Self> {
-        let SurfacePressure::AtSurface { offset } = params.surface else {
+        let SurfacePressure::AtSurface { offset, direction } = params.surface else {
             return None;
         };
         let row = list.row(i);
         let minv = moment_inverse(row, |_| true, params.correction)?;
         let geometric = surface_offset(&first_moment(list, kernel, i), offset, params.spacing);
-        let gradient = last.and_then(|p| scalar_gradient(row, p, i, |_| true, params.correction));
-        let d = surface_direction(geometric, gradient);
+        let gradient = last
+            .filter(|_| direction == SurfaceDirection::PressureGradient)
+            .and_then(|p| scalar_gradient(row, p, i, |_| true, params.correction));
+        // 10⁻⁶ of the hydrostatic gradient ρ0 |g|.
+        let floor = 1e-6 * params.rest_density * params.gravity.norm();
+        let d = surface_direction(geometric, gradient, floor);
         let surface = Self {
             weight: minv.transpose() * d,
         };
@@ -382,7 +393,7 @@ fn row_kind<const D: usize>(
 
 #[cfg(test)]
 mod tests {
-    use crate::fluid::free_surface::SurfacePressure;
+    use crate::fluid::free_surface::{SurfaceDirection, SurfacePressure};
     use crate::math::Real;
     use crate::particles::lattice::build;
     use crate::simulation::Simulation;
@@ -422,9 +433,9 @@ mod tests {
     /// Eq. 6.3 puts `P = 0` at the top layer's centres (z = H − Δx/2), eq. 6.3b on the surface
     /// z = H: at mid-depth the first reads ρ0 g (H − Δx/2 − z), the second ρ0 g (H − z), and the
     /// top layer ρ0 g Δx/2 = 245 Pa. The tolerance, 1 % of ρ0 g (H − z) = 18 Pa, is a tenth of the
-    /// offset's effect. The surface particle beside the wall reads as those in the middle to 1 Pa:
-    /// with the first moment's direction for the offset (eq. 6.3b without eq. 6.3c), tilted by the
-    /// wall particles above the water, it read 237.6 Pa against 244.5 Pa.
+    /// offset's effect. With the direction of eq. 6.3c the surface particle beside the wall reads
+    /// as those in the middle to 1 Pa; with the first moment's, tilted by the wall particles above
+    /// the water, it reads 237.6 Pa against 244.5 Pa (checked to be more than 5 Pa low).
     #[test]
     fn the_surface_row_puts_zero_pressure_on_the_surface() {
         let rho_g = 1000.0 * 9.81;
@@ -436,12 +447,27 @@ mod tests {
             (middle - rho_g * (h - 0.5 * dx - z)).abs() < tol,
             "{middle}"
         );
-        let (top, middle, corner) = still_tank(SurfacePressure::AtSurface { offset: 0.5 });
-        assert!((top - rho_g * 0.5 * dx).abs() < tol, "{top}");
-        assert!((middle - rho_g * (h - z)).abs() < tol, "{middle}");
-        assert!(
-            (corner - top).abs() < 1.0,
-            "beside the wall {corner}, middle {top}"
-        );
+        for direction in [
+            SurfaceDirection::FirstMoment,
+            SurfaceDirection::PressureGradient,
+        ] {
+            let (top, middle, corner) = still_tank(SurfacePressure::AtSurface {
+                offset: 0.5,
+                direction,
+            });
+            assert!((top - rho_g * 0.5 * dx).abs() < tol, "{direction:?} {top}");
+            assert!(
+                (middle - rho_g * (h - z)).abs() < tol,
+                "{direction:?} {middle}"
+            );
+            if direction == SurfaceDirection::PressureGradient {
+                assert!(
+                    (corner - top).abs() < 1.0,
+                    "beside the wall {corner}, middle {top}"
+                );
+            } else {
+                assert!(top - corner > 5.0, "beside the wall {corner}, middle {top}");
+            }
+        }
     }
 }

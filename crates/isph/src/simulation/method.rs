@@ -4,7 +4,7 @@
 
 use crate::boundary::Collision;
 use crate::boundary::{Extrapolation, WallCondition};
-use crate::fluid::free_surface::{FreeSurface, SurfacePressure};
+use crate::fluid::free_surface::{FreeSurface, SurfaceDirection, SurfacePressure};
 use crate::fluid::shifting::Shifting;
 use crate::fluid::turbulence::Turbulence;
 use crate::math::Real;
@@ -110,7 +110,10 @@ impl Stabilization {
     /// scheme, at the surface particles' centres (eq. 6.3) for the paper's and Shao & Lo's.
     pub fn surface_pressure(self) -> SurfacePressure {
         match self {
-            Stabilization::Hybrid => SurfacePressure::AtSurface { offset: 0.5 },
+            Stabilization::Hybrid => SurfacePressure::AtSurface {
+                offset: 0.5,
+                direction: SurfaceDirection::FirstMoment,
+            },
             Stabilization::Zhang2018 | Stabilization::None => SurfacePressure::AtParticles,
         }
     }
