@@ -294,8 +294,8 @@ fn sloshing_energy(record: &RunRecord, stop: Real) -> Option<Real> {
 }
 
 /// Runs the case: the shipped one (Δx = 0.01 m, ten periods), its tilted start and a
-/// ring-down after one period of tank motion, or with `quick` their first three periods (at
-/// Δx = 0.02 m, H/Δx = 5, the mode is not resolved).
+/// ring-down after one period of tank motion, or with `quick` their first three periods at the
+/// same spacing (at Δx = 0.02 m, H/Δx = 5, the mode is not resolved).
 pub fn sloshing_tank(quick: bool, dir: &Path) -> Result<CaseReport> {
     let id = CaseId::SloshingTank;
     let name = id.name();
