@@ -208,7 +208,8 @@ impl Case {
             surface: params.method.surface_pressure,
             spacing: params.spacing,
         };
-        self.assembly.keep_last_pressure(&sim.particles.pressure);
+        self.assembly
+            .keep_last_pressure(params.method.surface_pressure, &sim.particles.pressure);
         self.assembly.assemble(
             &assembly_params,
             &sim.kernel,

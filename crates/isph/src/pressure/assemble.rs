@@ -95,11 +95,18 @@ pub struct Assembly {
 }
 
 impl Assembly {
-    /// Keeps the step's starting pressures `P^n` for the surface rows (eq. 6.3c); called once a
+    /// Keeps the step's starting pressures `P^n` for the surface rows where the surface
+    /// condition takes its direction from them (eq. 6.3c), and nothing otherwise; called once a
     /// step, before its first assembly.
-    pub fn keep_last_pressure(&mut self, pressure: &[Real]) {
+    pub fn keep_last_pressure(&mut self, surface: SurfacePressure, pressure: &[Real]) {
         self.last_pressure.clear();
-        self.last_pressure.extend_from_slice(pressure);
+        if let SurfacePressure::AtSurface {
+            direction: SurfaceDirection::PressureGradient,
+            ..
+        } = surface
+        {
+            self.last_pressure.extend_from_slice(pressure);
+        }
     }
 
     /// Assembles the PPE at the predicted configuration cached in `list`, with source `b`

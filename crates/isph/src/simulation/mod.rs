@@ -110,9 +110,10 @@ impl<const D: usize> Simulation<D> {
         self.force_bound = self.timed(Stage::Predict, |s| s.predict(dt)); // S2
         self.timed(Stage::PairsDensitySurface, Self::evaluate_pairs); // S3
         let max_divergence = self.timed(Stage::Source, |s| s.evaluate_source(dt)); // S4
-        self.scratch
-            .assembly
-            .keep_last_pressure(&self.particles.pressure);
+        self.scratch.assembly.keep_last_pressure(
+            self.params.method.surface_pressure,
+            &self.particles.pressure,
+        );
         self.timed(Stage::Assemble, Self::assemble); // S5
         let solve = self.timed(Stage::Solve, Self::solve_pressure)?; // S6 (and S7's dummies)
         let mut pressure = PressureStages {
