@@ -117,24 +117,47 @@ fn fixed_box_in_still_water_carries_its_buoyancy() {
 /// A box heeled by 0.1 rad, given as a polygon with its boundary particles fitted to its edges,
 /// held fixed in still water with its centre on the still-water level: its vertical load is the
 /// weight of the water it displaces below the still-water level (P = 0 on the surface,
-/// eq. 6.3b), exactly computed for the tilted section.
+/// eq. 6.3b), exactly computed for the tilted section. The level is the one at which the water
+/// that the tank holds, `N Δx²` for `N` fluid particles, fills the tank round the box (0.4 m to
+/// about a millimetre: the lattice holds whole particles).
 #[test]
 fn heeled_box_with_fitted_walls_carries_its_buoyancy() {
     use isph::bodies::hydrostatics::submerged;
     let corners = [(-0.15, -0.1), (0.15, -0.1), (0.15, 0.1), (-0.15, 0.1)];
     let (vertices, structure) = heeled_fitted("box", &corners, Vector::<2>::new(0.6037, 0.4), 0.1);
     let loaded = parse(&still_tank(&structure), Path::new("heeled.toml"));
-    let sim = run_to(&loaded, 0.3);
-    let load = sim.bodies.list[1].load;
-    let (area, _) = submerged(&vertices, 0.4).unwrap();
+    let (mut sim, _) = loaded.case.simulation().unwrap();
+    let volume = sim.particles.fluid().len() as Real * 0.02 * 0.02;
+    let held = |level: Real| 1.2 * level - submerged(&vertices, level).map_or(0.0, |(a, _)| a);
+    let (mut lo, mut hi) = (0.3, 0.5);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if held(mid) > volume {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    let (area, _) = submerged(&vertices, lo).unwrap();
     let expected = RHO * G * area;
-    // Tolerance 0.5 %: measured 0.12 % here; the same polygon on the lattice (a staircase of
-    // wall particles) reads 1.1 % low, and the upright lattice box of
+    let mut samples = Vec::new();
+    while sim.time < 1.0 {
+        sim.step().unwrap_or_else(|e| panic!("{e}"));
+        if sim.time >= 0.3 {
+            samples.push(sim.bodies.list[1].load.force[1]);
+        }
+    }
+    samples.sort_by(Real::total_cmp);
+    let median = samples[samples.len() / 2];
+    // The median over 0.3–1.0 s: the load of a body in water that settles from its lattice start
+    // carries the tank's small sloshing and single-sample spikes (issue 25 item 2), which a single
+    // sample would gate on. Tolerance 0.5 %: measured +0.33 % here (medians of 0.5 s windows up
+    // to 2 s: 0.0 to +0.4 %); the same polygon on the lattice (a staircase of wall particles)
+    // reads 1.1 % low, and the upright lattice box of
     // `fixed_box_in_still_water_carries_its_buoyancy` is held to 1 %.
     assert!(
-        (load.force[1] - expected).abs() < 0.005 * expected,
-        "buoyancy {} vs {expected}",
-        load.force[1]
+        (median - expected).abs() < 0.005 * expected,
+        "median buoyancy {median} vs {expected} (level {lo} m)"
     );
 }
 

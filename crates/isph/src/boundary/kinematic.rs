@@ -10,11 +10,18 @@ use rayon::prelude::*;
 /// Δx (the wall face itself is at ½).
 const CLEARANCE: Real = 0.75;
 
-/// Kinematic wall condition on positions (after stages S8–S9, docs/theory.md §5.4): a fluid
-/// particle whose centre comes closer than `CLEARANCE Δx` to its nearest wall face `w` along
-/// `n_w` (0.25 Δx in front of the face) is put back on that plane, and the part of its
-/// velocity relative to the wall that points into the wall, `min(0, (u − U)·n_w)`, is removed
-/// (`u·n = U·n`).
+/// Kinematic wall condition on positions (after stages S8–S9, docs/theory.md §5.4, eq. 5.4): a
+/// fluid particle whose centre comes closer than `(CLEARANCE − ½) Δx` = 0.25 Δx to the face of its
+/// nearest wall particle `w` (the patch of half-width `Δx/2` centred `Δx/2` in front of `r_w`) is
+/// moved along `n_w` until it is that far from the patch, and the part of its velocity relative to
+/// the wall that points into the wall, `min(0, (u − U)·n_w)`, is removed (`u·n = U·n`). In front
+/// of the patch that puts it `CLEARANCE Δx` from `r_w` along `n_w`.
+///
+/// The distance to the patch, not to its plane: at a convex corner the corner particle's face is
+/// a chamfer along the diagonal normal, and its plane passes `Δx/√2` from the two lattice fluid
+/// particles beside the corner, inside the clearance, though each lies a full `Δx/2` in front of
+/// the corner's faces. Measured against the plane, they were put back every step, and a body
+/// stirred still water round its convex corners (and every step of a staircase) without end.
 ///
 /// The nearest face, not the nearest wall particle: on a lattice staircase (a tilted polygon
 /// edge) a fluid particle has two wall particles at exactly Δx, the one straight behind it and a
@@ -54,7 +61,14 @@ pub fn enforce_non_penetration<const D: usize>(
                 .min_by(|a, b| a.0.total_cmp(&b.0));
             let Some((_, w)) = nearest else { return 0 };
             let n = normal[w];
-            let depth = (*r - boundary_pos[w]).dot(&n) - CLEARANCE * spacing;
+            let d = *r - boundary_pos[w];
+            let s = d.dot(&n);
+            let beside = ((d - n * s).norm() - 0.5 * spacing).max(0.0);
+            let gap = (CLEARANCE - 0.5) * spacing;
+            if beside >= gap {
+                return 0;
+            }
+            let depth = s - 0.5 * spacing - (gap * gap - beside * beside).sqrt();
             if depth >= 0.0 {
                 return 0;
             }
@@ -76,4 +90,95 @@ fn face_distance_squared<const D: usize>(d: &Vector<D>, n: &Vector<D>, spacing: 
     let lateral = (d - n * s).norm();
     let half = 0.5 * spacing;
     (s - half).powi(2) + (lateral - half).max(0.0).powi(2)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::particles::lattice::{build, Aabb, FluidBlock, Geometry, SolidSpec};
+    use crate::particles::solids::Shape;
+    use crate::sph::kernel::Kernel;
+
+    const DX: Real = 0.1;
+
+    /// Still water 0.6 m deep over a step 0.3 m high standing on the floor of a 1 m tank against
+    /// its left wall, Δx = 0.1 m: the step's top face and side meet at a convex corner (0.3, 0.3) m,
+    /// whose wall particle has the diagonal normal.
+    fn step() -> (Particles<2>, NeighborList<2>) {
+        let geometry = Geometry {
+            spacing: DX,
+            tank: Aabb {
+                min: Vector::<2>::new(0.0, 0.0),
+                max: Vector::<2>::new(1.0, 0.8),
+            },
+            dummy_layers: 3,
+            fluid: vec![FluidBlock {
+                region: Aabb {
+                    min: Vector::<2>::new(0.0, 0.0),
+                    max: Vector::<2>::new(1.0, 0.6),
+                },
+                velocity: Vector::<2>::zeros(),
+            }],
+            paddle: None,
+            solids: vec![SolidSpec {
+                shape: Shape::Rectangle {
+                    min: Vector::<2>::new(0.0, 0.0),
+                    max: Vector::<2>::new(0.3, 0.3),
+                },
+                body: 1,
+                layout: Default::default(),
+            }],
+        };
+        let particles = build(&geometry, 1000.0);
+        let kernel = Kernel::<2>::new(1.2 * DX);
+        let mut list = NeighborList::<2>::default();
+        list.build(&kernel, &particles.position, kernel.support());
+        (particles, list)
+    }
+
+    fn fluid_at(p: &Particles<2>, at: Vector<2>) -> usize {
+        p.fluid()
+            .find(|&i| (p.position[i] - at).norm() < 1e-9)
+            .expect("a fluid particle there")
+    }
+
+    /// The lattice is left alone, the convex corner included: its two fluid neighbours beside
+    /// the corner are `Δx/√2` from the corner wall particle along its diagonal normal but a full
+    /// `Δx/2` in front of the faces, where a test along the diagonal plane alone put them back
+    /// every step.
+    #[test]
+    fn the_lattice_beside_a_convex_corner_is_not_moved() {
+        let (mut p, list) = step();
+        let corner = p
+            .walls()
+            .find(|&w| (p.position[w] - Vector::<2>::new(0.25, 0.25)).norm() < 1e-9)
+            .unwrap();
+        assert!((p.normal[corner] - Vector::<2>::new(1.0, 1.0).normalize()).norm() < 1e-12);
+        let before = p.position.clone();
+        assert_eq!(enforce_non_penetration(&mut p, &list, DX), 0);
+        assert_eq!(p.position, before);
+    }
+
+    /// A particle closer than `0.25 Δx` to a face is put back `0.75 Δx` in front of the wall
+    /// layer along the face's normal and loses its velocity into the wall; one that came to the
+    /// corner along the diagonal (0.72 Δx from the corner particle, the corner itself at
+    /// `Δx/√2`) is put back along the diagonal.
+    #[test]
+    fn a_particle_too_close_to_a_face_is_put_back() {
+        let (mut p, list) = step();
+        let side = fluid_at(&p, Vector::<2>::new(0.35, 0.15));
+        p.position[side] = Vector::<2>::new(0.31, 0.15);
+        p.velocity[side] = Vector::<2>::new(-0.2, 0.1);
+        let diagonal = fluid_at(&p, Vector::<2>::new(0.35, 0.35));
+        let inward = Vector::<2>::new(1.0, 1.0).normalize();
+        p.position[diagonal] = Vector::<2>::new(0.25, 0.25) + inward * (0.72 * DX);
+        assert_eq!(enforce_non_penetration(&mut p, &list, DX), 2);
+        assert!((p.position[side] - Vector::<2>::new(0.325, 0.15)).norm() < 1e-12);
+        assert!((p.velocity[side] - Vector::<2>::new(0.0, 0.1)).norm() < 1e-12);
+        let back = p.position[diagonal] - Vector::<2>::new(0.25, 0.25);
+        assert!(
+            (back - inward * (CLEARANCE * DX)).norm() < 1e-12,
+            "{back:?}"
+        );
+    }
 }
