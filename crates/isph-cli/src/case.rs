@@ -278,9 +278,11 @@ pub struct MethodSpec {
     pub divergence: Divergence,
     /// Guard ε_M of the corrected gradient [-], in (0, 1). Default 0.01.
     pub moment_guard: Real,
-    /// Free surface: `{ mixed = { beta1 = 0.85, beta2 = 0.97, gamma_f = 0.1 } }` (default) or
+    /// Free surface: `{ mixed = { beta1 = 0.85, beta2 = 0.97, gamma_f = 0.1, gamma_dense = 0.12 } }`
+    /// (hybrid preset; without `gamma_dense` for the paper's and Shao & Lo's) or
     /// `{ density_only = { threshold = 0.99 } }`.
-    pub free_surface: FreeSurface,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub free_surface: Option<FreeSurface>,
     /// Where the surface particles put `P = 0`: `{ at_surface = { offset = 0.5 } }` (`Δx/2`
     /// outside them, eq. 6.3b; hybrid preset with the approximate projection) or
     /// `"at_particles"` (the paper's; the default with the exact projection).
@@ -317,7 +319,7 @@ impl Default for MethodSpec {
             gradient: None,
             divergence: Divergence::default(),
             moment_guard: isph::simulation::DEFAULT_MOMENT_GUARD,
-            free_surface: FreeSurface::default(),
+            free_surface: None,
             surface_pressure: None,
             wall_condition: WallCondition::default(),
             wall_extrapolation: Extrapolation::default(),
@@ -346,6 +348,12 @@ impl MethodSpec {
     pub fn shifting(&self) -> Shifting {
         self.shifting
             .unwrap_or_else(|| self.stabilization.shifting())
+    }
+
+    /// Free-surface detection: the case's, else the preset's.
+    pub fn free_surface(&self) -> FreeSurface {
+        self.free_surface
+            .unwrap_or_else(|| self.stabilization.free_surface())
     }
 
     /// Collision model: the case's, else the preset's.
@@ -735,7 +743,7 @@ impl Case {
             gradient: m.gradient(),
             divergence: m.divergence,
             moment_guard: m.moment_guard,
-            free_surface: m.free_surface,
+            free_surface: m.free_surface(),
             surface_pressure: m.surface_pressure(),
             wall: m.wall_condition,
             wall_extrapolation: m.wall_extrapolation,

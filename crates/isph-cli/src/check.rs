@@ -285,15 +285,19 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
     }
     in_range("method.moment_guard", m.moment_guard, 1e-8, 0.999)?;
     check_shifting(m.shifting(), &in_range, &fail)?;
-    match m.free_surface {
+    match m.free_surface() {
         FreeSurface::Mixed {
             beta1,
             beta2,
             gamma_f,
+            gamma_dense,
         } => {
             in_range("method.free_surface.mixed.beta1", beta1, 0.1, 1.0)?;
             in_range("method.free_surface.mixed.beta2", beta2, beta1, 1.2)?;
             in_range("method.free_surface.mixed.gamma_f", gamma_f, 1e-3, 1.0)?;
+            if let Some(g) = gamma_dense {
+                in_range("method.free_surface.mixed.gamma_dense", g, gamma_f, 1.0)?;
+            }
         }
         FreeSurface::DensityOnly { threshold } => {
             in_range(

@@ -22,6 +22,11 @@ pub enum FreeSurface {
         beta2: Real,
         /// `γ_f` [-], first-moment threshold (default 0.10, about half its flat-surface value).
         gamma_f: Real,
+        /// `γ_d` [-], first-moment threshold at or above `β2`: a particle with `γ ≥ β2` is on
+        /// the surface if its first moment exceeds `γ_d` (a top layer crowded against a wall or
+        /// squeezed sideways). Absent, such a particle is interior.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        gamma_dense: Option<Real>,
     },
     /// Density ratio only (Shao & Lo 2003): surface if `ρ*/ρ0 < threshold` (default 0.99).
     DensityOnly {
@@ -36,6 +41,33 @@ impl Default for FreeSurface {
             beta1: 0.85,
             beta2: 0.97,
             gamma_f: 0.10,
+            gamma_dense: Some(DENSE_FIRST_MOMENT),
+        }
+    }
+}
+
+/// Default `γ_d` of [`FreeSurface::Mixed`] [-]: half the first moment of a flat surface's top
+/// layer (0.232 on the lattice, docs/theory.md §4), rounded up. In the interior it is reached
+/// only beside a layer of twice the lattice density.
+pub const DENSE_FIRST_MOMENT: Real = 0.12;
+
+impl FreeSurface {
+    /// The mixed rule with the default thresholds and no first-moment test at or above `β2`
+    /// (the reconstruction of Zheng et al. 2012 that the paper's preset keeps).
+    pub fn without_dense_test() -> Self {
+        match Self::default() {
+            FreeSurface::Mixed {
+                beta1,
+                beta2,
+                gamma_f,
+                ..
+            } => FreeSurface::Mixed {
+                beta1,
+                beta2,
+                gamma_f,
+                gamma_dense: None,
+            },
+            other => other,
         }
     }
 }
@@ -122,11 +154,12 @@ pub fn detect<const D: usize>(
                 beta1,
                 beta2,
                 gamma_f,
+                gamma_dense,
             } => {
                 if gamma < beta1 {
                     true
                 } else if gamma >= beta2 {
-                    false
+                    gamma_dense.is_some_and(|g| first_moment(list, kernel, i).norm() > g)
                 } else {
                     let f = first_moment(list, kernel, i);
                     f.norm() > gamma_f || f.iter().any(|c| c.abs() > gamma_f)
@@ -174,5 +207,40 @@ mod tests {
             &mut flags,
         );
         assert!(flags[top] && !flags[below] && !flags[inner]);
+    }
+
+    /// A top layer squeezed sideways (here to 0.75 Δx, as the water beside a heaving box's
+    /// waterline is) reaches the density ratio of the interior (γ = 0.975 ≥ β2) with most of the
+    /// flat surface's first moment (|f| = 0.187 against 0.232). Without `γ_d` it is taken for
+    /// interior, so it gets a Laplacian row instead of the surface condition; with it, it is on
+    /// the surface, and the layer below it (|f| = 0.05) is not.
+    #[test]
+    fn a_crowded_top_layer_stays_on_the_surface() {
+        let mut pos = Vec::new();
+        for ix in -12..=12 {
+            for iy in -12..0 {
+                pos.push(Vector::<2>::new(ix as Real, iy as Real));
+            }
+        }
+        for k in -16..=16 {
+            pos.push(Vector::<2>::new(0.75 * k as Real, 0.0));
+        }
+        let kernel = Kernel::<2>::new(1.2);
+        let mut list = NeighborList::<2>::default();
+        list.build(&kernel, &pos, kernel.support());
+        let mut rho = vec![0.0; pos.len()];
+        density_summation(&list, &kernel, 1.0, 0..pos.len(), &mut rho);
+        let at = |x: Real, y: Real| pos.iter().position(|p| p[0] == x && p[1] == y).unwrap();
+        let (top, below) = (at(0.0, 0.0), at(0.0, -1.0));
+        assert!(rho[top] > 0.97 && rho[below] > 0.97, "{} {}", rho[top], rho[below]);
+        assert!(first_moment(&list, &kernel, top).norm() > 0.18);
+        assert!(first_moment(&list, &kernel, below).norm() < 0.06);
+        let flags = |rule: FreeSurface| {
+            let mut flags = vec![false; pos.len()];
+            detect(&rule, &list, &kernel, 1.0, &rho, 0..pos.len(), &mut flags);
+            (flags[top], flags[below])
+        };
+        assert_eq!(flags(FreeSurface::default()), (true, false));
+        assert_eq!(flags(FreeSurface::without_dense_test()), (false, false));
     }
 }
