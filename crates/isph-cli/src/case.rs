@@ -922,6 +922,8 @@ impl Case {
         full.method.gradient = Some(self.method.gradient());
         full.method.shifting = Some(self.method.shifting());
         full.method.collision = Some(self.method.collision());
+        full.method.free_surface = Some(self.method.free_surface());
+        full.method.surface_pressure = Some(self.method.surface_pressure());
         full.output_interval = Some(self.output_interval());
         full.solver.rel_tol = Some(self.solver.rel_tol());
         full.time.velocity_scale = Some(

@@ -232,7 +232,12 @@ mod tests {
         density_summation(&list, &kernel, 1.0, 0..pos.len(), &mut rho);
         let at = |x: Real, y: Real| pos.iter().position(|p| p[0] == x && p[1] == y).unwrap();
         let (top, below) = (at(0.0, 0.0), at(0.0, -1.0));
-        assert!(rho[top] > 0.97 && rho[below] > 0.97, "{} {}", rho[top], rho[below]);
+        assert!(
+            rho[top] > 0.97 && rho[below] > 0.97,
+            "{} {}",
+            rho[top],
+            rho[below]
+        );
         assert!(first_moment(&list, &kernel, top).norm() > 0.18);
         assert!(first_moment(&list, &kernel, below).norm() < 0.06);
         let flags = |rule: FreeSurface| {
