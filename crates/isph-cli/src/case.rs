@@ -278,7 +278,7 @@ pub struct MethodSpec {
     pub divergence: Divergence,
     /// Guard ε_M of the corrected gradient [-], in (0, 1). Default 0.01.
     pub moment_guard: Real,
-    /// Free surface: `{ mixed = { beta1 = 0.85, beta2 = 0.97, gamma_f = 0.1, gamma_dense = 0.12 } }`
+    /// Free surface: `{ mixed = { beta1 = 0.85, beta2 = 0.97, gamma_f = 0.1, gamma_dense = 0.15 } }`
     /// (hybrid preset; without `gamma_dense` for the paper's and Shao & Lo's) or
     /// `{ density_only = { threshold = 0.99 } }`.
     #[serde(skip_serializing_if = "Option::is_none")]

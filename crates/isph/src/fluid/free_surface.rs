@@ -46,10 +46,10 @@ impl Default for FreeSurface {
     }
 }
 
-/// Default `γ_d` of [`FreeSurface::Mixed`] [-]: half the first moment of a flat surface's top
-/// layer (0.232 on the lattice, docs/theory.md §4), rounded up. In the interior it is reached
-/// only beside a layer of twice the lattice density.
-pub const DENSE_FIRST_MOMENT: Real = 0.12;
+/// Default `γ_d` of [`FreeSurface::Mixed`] [-]: two thirds of the first moment of a flat
+/// surface's top layer (0.232 on the lattice, docs/theory.md §4), above the largest first moment
+/// found inside the water (0.141, beside a layer of twice the lattice density).
+pub const DENSE_FIRST_MOMENT: Real = 0.15;
 
 impl FreeSurface {
     /// The mixed rule with the default thresholds and no first-moment test at or above `β2`
