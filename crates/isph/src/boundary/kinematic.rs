@@ -11,11 +11,18 @@ use rayon::prelude::*;
 const CLEARANCE: Real = 0.75;
 
 /// Kinematic wall condition on positions (after stages S8–S9, docs/theory.md §5.4, eq. 5.4): a
-/// fluid particle whose centre comes closer than `(CLEARANCE − ½) Δx` = 0.25 Δx to the face of its
-/// nearest wall particle `w` (the patch of half-width `Δx/2` centred `Δx/2` in front of `r_w`) is
-/// moved along `n_w` until it is that far from the patch, and the part of its velocity relative to
-/// the wall that points into the wall, `min(0, (u − U)·n_w)`, is removed (`u·n = U·n`). In front
-/// of the patch that puts it `CLEARANCE Δx` from `r_w` along `n_w`.
+/// fluid particle whose centre comes closer than `(CLEARANCE − ½) Δx` = 0.25 Δx to the face of a
+/// wall particle `w` (the patch of half-width `Δx/2` centred `Δx/2` in front of `r_w`) is moved
+/// along `n_w` until it is that far from the patch, and the part of its velocity relative to the
+/// wall that points into the wall, `min(0, (u − U)·n_w)`, is removed (`u·n = U·n`). In front of
+/// the patch that puts it `CLEARANCE Δx` from `r_w` along `n_w`. The faces considered are the
+/// nearest one and every face whose wall particle the particle is in front of (`s > 0`); the
+/// deepest of them moves it ([`Face`]).
+///
+/// Not the nearest face alone: at the end of a face next to a convex corner a particle can lie
+/// nearest to the face it is beside (out of that face's reach) while it has crossed the corner's
+/// face, and it went into the body. Not every face: the far face of a thin plate lies behind the
+/// particle (`s < 0`), and its depth would throw the particle through the plate.
 ///
 /// The distance to the patch, not to its plane: at a convex corner the corner particle's face is
 /// a chamfer along the diagonal normal, and its plane passes `Δx/√2` from the two lattice fluid
@@ -23,10 +30,11 @@ const CLEARANCE: Real = 0.75;
 /// the corner's faces. Measured against the plane, they were put back every step, and a body
 /// stirred still water round its convex corners (and every step of a staircase) without end.
 ///
-/// The nearest face, not the nearest wall particle: on a lattice staircase (a tilted polygon
-/// edge) a fluid particle has two wall particles at exactly Δx, the one straight behind it and a
-/// sideways one whose normal plane passes almost through it. Choosing the sideways one threw the
-/// particle 0.65 Δx off the lattice every step in still water (`face_distance_squared`).
+/// The patch, not the plane, also settles the lattice staircase (a tilted polygon edge): a fluid
+/// particle has two wall particles at exactly Δx there, the one straight behind it and a sideways
+/// one whose normal plane passes almost through it, but it lies beside the sideways one's patch
+/// by almost `Δx/2`, out of its reach. Measured to that plane it was thrown 0.65 Δx off the
+/// lattice every step in still water.
 ///
 /// The pressure alone keeps interior particles off the walls; free-surface particles carry
 /// `P = 0` and, in thin jets along a wall, nothing else stops them. Returns how many particles
@@ -48,30 +56,27 @@ pub fn enforce_non_penetration<const D: usize>(
         .enumerate()
         .map(|(k, (r, u))| {
             let js = list.row(f0 + k).js();
-            let nearest = js
+            let faces = js
                 .iter()
                 .map(|&j| j as usize)
                 .filter(|j| walls.contains(j))
-                .map(|w| {
-                    (
-                        face_distance_squared(&(*r - boundary_pos[w]), &normal[w], spacing),
-                        w,
-                    )
-                })
-                .min_by(|a, b| a.0.total_cmp(&b.0));
-            let Some((_, w)) = nearest else { return 0 };
-            let n = normal[w];
-            let d = *r - boundary_pos[w];
-            let s = d.dot(&n);
-            let beside = ((d - n * s).norm() - 0.5 * spacing).max(0.0);
-            let gap = (CLEARANCE - 0.5) * spacing;
-            if beside >= gap {
+                .map(|w| (w, Face::of(&(*r - boundary_pos[w]), &normal[w], spacing)));
+            let nearest = faces
+                .clone()
+                .min_by(|a, b| a.1.distance_squared.total_cmp(&b.1.distance_squared));
+            let Some((nearest, face)) = nearest else {
                 return 0;
-            }
-            let depth = s - 0.5 * spacing - (gap * gap - beside * beside).sqrt();
+            };
+            let (depth, w) = faces
+                .filter(|(_, f)| f.in_front)
+                .filter_map(|(w, f)| f.depth.map(|d| (d, w)))
+                .chain(face.depth.map(|d| (d, nearest)))
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+                .unwrap_or((0.0, nearest));
             if depth >= 0.0 {
                 return 0;
             }
+            let n = normal[w];
             *r -= n * depth;
             let un = (*u - boundary_vel[w]).dot(&n);
             if un < 0.0 {
@@ -82,14 +87,31 @@ pub fn enforce_non_penetration<const D: usize>(
         .sum()
 }
 
-/// Squared distance [m²] from a point at `d = r − r_w` [m] to the face of wall particle `w`: the
-/// patch of half-width `Δx/2` centred `Δx/2` in front of `r_w` along its unit normal `n`,
-/// `(s − Δx/2)² + max(0, |d − s n| − Δx/2)²` with `s = d·n`.
-fn face_distance_squared<const D: usize>(d: &Vector<D>, n: &Vector<D>, spacing: Real) -> Real {
-    let s = d.dot(n);
-    let lateral = (d - n * s).norm();
-    let half = 0.5 * spacing;
-    (s - half).powi(2) + (lateral - half).max(0.0).powi(2)
+/// Where a point at `d = r − r_w` [m] lies against the face of wall particle `w`: the patch of
+/// half-width `Δx/2` centred `Δx/2` in front of `r_w` along its unit normal `n`. With `s = d·n` and
+/// the lateral offset beyond the patch `ℓ = max(0, |d − s n| − Δx/2)`:
+struct Face {
+    /// `(s − Δx/2)² + ℓ²` [m²], the squared distance to the patch.
+    distance_squared: Real,
+    /// `s > 0`: the point is on the fluid side of `r_w`.
+    in_front: bool,
+    /// `s − Δx/2 − √(γ² − ℓ²)` [m] with the gap `γ = (CLEARANCE − ½) Δx`, negative inside the
+    /// clearance; `None` where `ℓ ≥ γ` (the point lies beside the patch, out of its reach).
+    depth: Option<Real>,
+}
+
+impl Face {
+    fn of<const D: usize>(d: &Vector<D>, n: &Vector<D>, spacing: Real) -> Self {
+        let s = d.dot(n);
+        let half = 0.5 * spacing;
+        let beside = ((d - n * s).norm() - half).max(0.0);
+        let gap = (CLEARANCE - 0.5) * spacing;
+        Face {
+            distance_squared: (s - half).powi(2) + beside * beside,
+            in_front: s > 0.0,
+            depth: (beside < gap).then(|| s - half - (gap * gap - beside * beside).sqrt()),
+        }
+    }
 }
 
 #[cfg(test)]
@@ -180,5 +202,25 @@ mod tests {
             (back - inward * (CLEARANCE * DX)).norm() < 1e-12,
             "{back:?}"
         );
+    }
+
+    /// A particle that slipped into the step just below the convex corner, where the side face's
+    /// patch ends: it lies nearest to the side face, but beside it (0.27 Δx beyond its end, out of
+    /// its reach), while it has crossed the corner's diagonal face. The corner's face puts it
+    /// back, out of the step, to the clearance of that face.
+    #[test]
+    fn a_particle_inside_a_convex_corner_is_put_back() {
+        let (mut p, list) = step();
+        let i = fluid_at(&p, Vector::<2>::new(0.35, 0.25));
+        let inside = Vector::<2>::new(0.29975, 0.227);
+        p.position[i] = inside;
+        assert_eq!(enforce_non_penetration(&mut p, &list, DX), 1);
+        let r = p.position[i];
+        assert!(r.x > 0.3, "{r:?} still inside the step");
+        let corner = Vector::<2>::new(0.25, 0.25);
+        let n = Vector::<2>::new(1.0, 1.0).normalize();
+        let face = Face::of(&(r - corner), &n, DX);
+        assert!(face.depth.unwrap().abs() < 1e-12, "{:?}", face.depth);
+        assert!(((r - inside).normalize() - n).norm() < 1e-12);
     }
 }
