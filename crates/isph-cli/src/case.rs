@@ -278,8 +278,8 @@ pub struct MethodSpec {
     pub divergence: Divergence,
     /// Guard ε_M of the corrected gradient [-], in (0, 1). Default 0.01.
     pub moment_guard: Real,
-    /// Free surface: `{ mixed = { beta1 = 0.85, beta2 = 0.97, gamma_f = 0.1, gamma_dense = 0.15 } }`
-    /// (hybrid preset; without `gamma_dense` for the paper's and Shao & Lo's) or
+    /// Free surface: `{ mixed = { beta1 = 0.85, beta2 = 0.97, gamma_f = 0.1 } }` (default; add
+    /// `gamma_dense = 0.15` for the first-moment test above β2) or
     /// `{ density_only = { threshold = 0.99 } }`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub free_surface: Option<FreeSurface>,
@@ -350,10 +350,9 @@ impl MethodSpec {
             .unwrap_or_else(|| self.stabilization.shifting())
     }
 
-    /// Free-surface detection: the case's, else the preset's.
+    /// Free-surface detection: the case's, else the default rule.
     pub fn free_surface(&self) -> FreeSurface {
-        self.free_surface
-            .unwrap_or_else(|| self.stabilization.free_surface())
+        self.free_surface.unwrap_or_default()
     }
 
     /// Collision model: the case's, else the preset's.

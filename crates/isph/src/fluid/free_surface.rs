@@ -41,20 +41,20 @@ impl Default for FreeSurface {
             beta1: 0.85,
             beta2: 0.97,
             gamma_f: 0.10,
-            gamma_dense: Some(DENSE_FIRST_MOMENT),
+            gamma_dense: None,
         }
     }
 }
 
-/// Default `γ_d` of [`FreeSurface::Mixed`] [-]: two thirds of the first moment of a flat
+/// `γ_d` of [`FreeSurface::with_dense_test`] [-]: two thirds of the first moment of a flat
 /// surface's top layer (0.232 on the lattice, docs/theory.md §4), above the largest first moment
 /// found inside the water (0.141, beside a layer of twice the lattice density).
 pub const DENSE_FIRST_MOMENT: Real = 0.15;
 
 impl FreeSurface {
-    /// The mixed rule with the default thresholds and no first-moment test at or above `β2`
-    /// (the reconstruction of Zheng et al. 2012 that the paper's preset keeps).
-    pub fn without_dense_test() -> Self {
+    /// The mixed rule with the default thresholds and the first-moment test at or above `β2`
+    /// (`γ_d` = [`DENSE_FIRST_MOMENT`]; docs/theory.md §4, selectable, not the default).
+    pub fn with_dense_test() -> Self {
         match Self::default() {
             FreeSurface::Mixed {
                 beta1,
@@ -65,7 +65,7 @@ impl FreeSurface {
                 beta1,
                 beta2,
                 gamma_f,
-                gamma_dense: None,
+                gamma_dense: Some(DENSE_FIRST_MOMENT),
             },
             other => other,
         }
@@ -245,7 +245,7 @@ mod tests {
             detect(&rule, &list, &kernel, 1.0, &rho, 0..pos.len(), &mut flags);
             (flags[top], flags[below])
         };
-        assert_eq!(flags(FreeSurface::default()), (true, false));
-        assert_eq!(flags(FreeSurface::without_dense_test()), (false, false));
+        assert_eq!(flags(FreeSurface::with_dense_test()), (true, false));
+        assert_eq!(flags(FreeSurface::default()), (false, false));
     }
 }

@@ -118,16 +118,6 @@ impl Stabilization {
         }
     }
 
-    /// Free-surface detection of the preset: the mixed rule, with the first-moment test above
-    /// `β2` (`γ_d`, docs/theory.md §4) for the hybrid scheme, without it for the paper's and
-    /// Shao & Lo's.
-    pub fn free_surface(self) -> FreeSurface {
-        match self {
-            Stabilization::Hybrid => FreeSurface::default(),
-            Stabilization::Zhang2018 | Stabilization::None => FreeSurface::without_dense_test(),
-        }
-    }
-
     /// Collision model of the preset.
     pub fn collision(self) -> Collision {
         match self {
@@ -146,7 +136,7 @@ impl Method {
             gradient: stabilization.gradient(),
             divergence: Divergence::default(),
             moment_guard: DEFAULT_MOMENT_GUARD,
-            free_surface: stabilization.free_surface(),
+            free_surface: FreeSurface::default(),
             surface_pressure: stabilization.surface_pressure(),
             wall: WallCondition::default(),
             wall_extrapolation: Extrapolation::default(),
@@ -171,18 +161,15 @@ mod tests {
         assert_eq!(h.source, Source::default());
         assert!(matches!(h.source, Source::Relaxed { .. }));
         assert_eq!(n.source, Source::DensityInvariant);
-        // The paper's preset differs from the hybrid one in the source, the surface condition
-        // and the free-surface rule's test above β2 only.
+        // The paper's preset differs from the hybrid one in the source and the surface
+        // condition only.
         let z = Method::preset(Stabilization::Zhang2018);
         assert_eq!(z.source, Source::Mixed { alpha: 0.05 });
         assert_eq!(z.surface_pressure, SurfacePressure::AtParticles);
-        assert_eq!(z.free_surface, FreeSurface::without_dense_test());
-        assert_ne!(h.free_surface, z.free_surface);
         assert_eq!(
             Method {
                 source: h.source,
                 surface_pressure: h.surface_pressure,
-                free_surface: h.free_surface,
                 ..z
             },
             h
