@@ -710,7 +710,7 @@ pub fn summary(loaded: &LoadedCase) -> String {
         c.method.collision(),
         c.method.wall_condition,
         c.method.wall_extrapolation,
-        c.method.free_surface,
+        c.method.free_surface(),
         c.method.surface_pressure()
     );
     let _ = writeln!(
