@@ -281,8 +281,7 @@ pub struct MethodSpec {
     /// Free surface: `{ mixed = { beta1 = 0.85, beta2 = 0.97, gamma_f = 0.1 } }` (default; add
     /// `gamma_dense = 0.15` for the first-moment test above β2) or
     /// `{ density_only = { threshold = 0.99 } }`.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub free_surface: Option<FreeSurface>,
+    pub free_surface: FreeSurface,
     /// Where the surface particles put `P = 0`: `{ at_surface = { offset = 0.5 } }` (`Δx/2`
     /// outside them, eq. 6.3b; hybrid preset with the approximate projection) or
     /// `"at_particles"` (the paper's; the default with the exact projection).
@@ -319,7 +318,7 @@ impl Default for MethodSpec {
             gradient: None,
             divergence: Divergence::default(),
             moment_guard: isph::simulation::DEFAULT_MOMENT_GUARD,
-            free_surface: None,
+            free_surface: FreeSurface::default(),
             surface_pressure: None,
             wall_condition: WallCondition::default(),
             wall_extrapolation: Extrapolation::default(),
@@ -348,11 +347,6 @@ impl MethodSpec {
     pub fn shifting(&self) -> Shifting {
         self.shifting
             .unwrap_or_else(|| self.stabilization.shifting())
-    }
-
-    /// Free-surface detection: the case's, else the default rule.
-    pub fn free_surface(&self) -> FreeSurface {
-        self.free_surface.unwrap_or_default()
     }
 
     /// Collision model: the case's, else the preset's.
@@ -742,7 +736,7 @@ impl Case {
             gradient: m.gradient(),
             divergence: m.divergence,
             moment_guard: m.moment_guard,
-            free_surface: m.free_surface(),
+            free_surface: m.free_surface,
             surface_pressure: m.surface_pressure(),
             wall: m.wall_condition,
             wall_extrapolation: m.wall_extrapolation,
@@ -921,7 +915,6 @@ impl Case {
         full.method.gradient = Some(self.method.gradient());
         full.method.shifting = Some(self.method.shifting());
         full.method.collision = Some(self.method.collision());
-        full.method.free_surface = Some(self.method.free_surface());
         full.method.surface_pressure = Some(self.method.surface_pressure());
         full.output_interval = Some(self.output_interval());
         full.solver.rel_tol = Some(self.solver.rel_tol());

@@ -285,7 +285,7 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
     }
     in_range("method.moment_guard", m.moment_guard, 1e-8, 0.999)?;
     check_shifting(m.shifting(), &in_range, &fail)?;
-    match m.free_surface() {
+    match m.free_surface {
         FreeSurface::Mixed {
             beta1,
             beta2,
@@ -710,7 +710,7 @@ pub fn summary(loaded: &LoadedCase) -> String {
         c.method.collision(),
         c.method.wall_condition,
         c.method.wall_extrapolation,
-        c.method.free_surface(),
+        c.method.free_surface,
         c.method.surface_pressure()
     );
     let _ = writeln!(
