@@ -5,7 +5,7 @@ use crate::structures::{DampingSpec, StructureSpec, TankMotionSpec, WavemakerSpe
 use isph::bodies::Coupling;
 use isph::boundary::Collision;
 use isph::boundary::{Extrapolation, WallCondition};
-use isph::fluid::free_surface::{FreeSurface, SurfacePressure};
+use isph::fluid::free_surface::{FreeSurface, SurfacePressure, SurfaceSuction};
 use isph::fluid::shifting::Shifting;
 use isph::fluid::time_step::TimeStepParams;
 use isph::fluid::turbulence::Turbulence;
@@ -287,6 +287,12 @@ pub struct MethodSpec {
     /// `"at_particles"` (the paper's; the default with the exact projection).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub surface_pressure: Option<SurfacePressure>,
+    /// Suction on a cut support (eq. 4.3): `{ released = { passes = 3 } }` (hybrid preset with
+    /// the approximate projection: a fluid particle of cut support whose solved pressure is
+    /// negative joins the surface and the PPE is solved again) or `"held"` (the paper's; the
+    /// default with the exact projection).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub surface_suction: Option<SurfaceSuction>,
     /// Wall rows: `"neumann_gradient"` (default), `"extrapolation"`, `"laplacian_row"`.
     pub wall_condition: WallCondition,
     /// Extrapolated wall rows (waterline, fallback): `"hydrostatic"` (default) or `"normal"`.
@@ -320,6 +326,7 @@ impl Default for MethodSpec {
             moment_guard: isph::simulation::DEFAULT_MOMENT_GUARD,
             free_surface: FreeSurface::default(),
             surface_pressure: None,
+            surface_suction: None,
             wall_condition: WallCondition::default(),
             wall_extrapolation: Extrapolation::default(),
             density: OperatorDensity::default(),
@@ -362,6 +369,16 @@ impl MethodSpec {
             (Some(s), _) => s,
             (None, Projection::Exact { .. }) => SurfacePressure::AtParticles,
             (None, Projection::Approximate) => self.stabilization.surface_pressure(),
+        }
+    }
+
+    /// Suction on a cut support: the case's, else the preset's; held with the exact projection,
+    /// whose rows keep `P = 0` at the surface particles (docs/theory.md §6.6).
+    pub fn surface_suction(&self) -> SurfaceSuction {
+        match (self.surface_suction, self.projection) {
+            (Some(s), _) => s,
+            (None, Projection::Exact { .. }) => SurfaceSuction::Held,
+            (None, Projection::Approximate) => self.stabilization.surface_suction(),
         }
     }
 }
@@ -738,6 +755,7 @@ impl Case {
             moment_guard: m.moment_guard,
             free_surface: m.free_surface,
             surface_pressure: m.surface_pressure(),
+            surface_suction: m.surface_suction(),
             wall: m.wall_condition,
             wall_extrapolation: m.wall_extrapolation,
             density: m.density,
@@ -916,6 +934,7 @@ impl Case {
         full.method.shifting = Some(self.method.shifting());
         full.method.collision = Some(self.method.collision());
         full.method.surface_pressure = Some(self.method.surface_pressure());
+        full.method.surface_suction = Some(self.method.surface_suction());
         full.output_interval = Some(self.output_interval());
         full.solver.rel_tol = Some(self.solver.rel_tol());
         full.time.velocity_scale = Some(

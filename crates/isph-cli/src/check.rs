@@ -2,7 +2,7 @@
 
 use crate::case::{field_line, CaseError, LoadedCase};
 use isph::bodies::Motion;
-use isph::fluid::free_surface::{FreeSurface, SurfacePressure};
+use isph::fluid::free_surface::{FreeSurface, SurfacePressure, SurfaceSuction};
 use isph::fluid::shifting::{Diffusion, Shifting};
 use isph::math::Real;
 use isph::pressure::projection::Projection;
@@ -322,6 +322,22 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
                 "method.surface_pressure",
                 "`at_surface` needs the approximate projection: the exact projection (eq. 6.7) \
                  keeps P = 0 on its surface particles"
+                    .into(),
+            ));
+        }
+    }
+    if let SurfaceSuction::Released { passes } = m.surface_suction() {
+        if !(1..=10).contains(&passes) {
+            return Err(fail(
+                "method.surface_suction.released.passes",
+                format!("{passes} is outside the allowed range 1 to 10"),
+            ));
+        }
+        if matches!(m.projection, Projection::Exact { .. }) {
+            return Err(fail(
+                "method.surface_suction",
+                "`released` needs the approximate projection: the exact projection (eq. 6.7) \
+                 solves for the interior particles only"
                     .into(),
             ));
         }
@@ -701,7 +717,7 @@ pub fn summary(loaded: &LoadedCase) -> String {
     );
     let _ = writeln!(
         s,
-        "method      stabilization {:?}: source {:?}, projection {:?}, gradient {:?}, shifting {:?}, collision {:?}, wall {:?} (extrapolation {:?}), free surface {:?}, surface pressure {:?}",
+        "method      stabilization {:?}: source {:?}, projection {:?}, gradient {:?}, shifting {:?}, collision {:?}, wall {:?} (extrapolation {:?}), free surface {:?}, surface pressure {:?}, surface suction {:?}",
         c.method.stabilization,
         c.method.source(),
         c.method.projection,
@@ -711,7 +727,8 @@ pub fn summary(loaded: &LoadedCase) -> String {
         c.method.wall_condition,
         c.method.wall_extrapolation,
         c.method.free_surface,
-        c.method.surface_pressure()
+        c.method.surface_pressure(),
+        c.method.surface_suction()
     );
     let _ = writeln!(
         s,

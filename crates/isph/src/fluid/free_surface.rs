@@ -72,6 +72,61 @@ impl FreeSurface {
     }
 }
 
+/// What the PPE does with a particle whose support is cut but which the detection left in the
+/// water, when its solved pressure is negative (the `surface_suction` key of the case;
+/// docs/theory.md §4.1).
+///
+/// Water at a free surface cannot hold tension: in a single-phase model the air above it is at
+/// `P = 0`. A particle against a wall at the waterline, or in a top layer squeezed sideways, can
+/// have a density ratio at or above `β2` (the wall particles above the water count in its
+/// summation density) and is then interior; its Laplacian row's density term can pull it to a
+/// large negative pressure that the walls above it extrapolate. The release makes the surface a
+/// complementarity condition on the cut-support particles: after a solve, every interior fluid
+/// particle with
+/// ```text
+/// P_i < 0   and   |f_i| > f_0                                                       (4.3)
+/// ```
+/// (`f_i` the first moment of eq. 4.2, `f_0` = [`SURFACE_NORMAL_MOMENT`]) is flagged free surface
+/// and the PPE is assembled and solved again, until no particle is flagged or `passes` repeats
+/// are spent. Particles with a full support keep their suction (water under a deck, behind a
+/// paddle). It is the unilateral form of the surface condition (`P ≥ 0` where the support is
+/// cut); Ihmsen et al. (2014, *IEEE TVCG* 20:426–435) clamp `P ≥ 0` on every particle instead.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum SurfaceSuction {
+    /// The detection's flags stand for the whole step (the paper's).
+    Held,
+    /// Eq. 4.3 after each solve, with at most `passes` further solves per solve.
+    Released {
+        /// Further solves allowed per solve [-] (each only where eq. 4.3 flags a particle).
+        passes: usize,
+    },
+}
+
+/// Flags the interior fluid particles in `rows` (`flags[k]` for particle `rows.start + k`) that
+/// eq. 4.3 takes onto the surface: a negative pressure `pressure` [Pa] on a cut support. Returns
+/// how many it flagged.
+pub fn release_suction<const D: usize>(
+    list: &NeighborList<D>,
+    kernel: &Kernel<D>,
+    pressure: &[Real],
+    rows: Range<usize>,
+    flags: &mut [bool],
+) -> usize {
+    flags
+        .par_iter_mut()
+        .enumerate()
+        .map(|(k, flag)| {
+            let i = rows.start + k;
+            let release = !*flag
+                && pressure[i] < 0.0
+                && first_moment(list, kernel, i).norm() > SURFACE_NORMAL_MOMENT;
+            *flag |= release;
+            usize::from(release)
+        })
+        .sum()
+}
+
 /// Where the free-surface particles put the condition `P = 0` (the `surface_pressure` key of the
 /// case; docs/theory.md §6.2, eq. 6.3b).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -216,36 +271,107 @@ mod tests {
     /// the surface, and the layer below it (|f| = 0.05) is not.
     #[test]
     fn a_crowded_top_layer_stays_on_the_surface() {
-        let mut pos = Vec::new();
-        for ix in -12..=12 {
-            for iy in -12..0 {
-                pos.push(Vector::<2>::new(ix as Real, iy as Real));
-            }
-        }
-        for k in -16..=16 {
-            pos.push(Vector::<2>::new(0.75 * k as Real, 0.0));
-        }
-        let kernel = Kernel::<2>::new(1.2);
-        let mut list = NeighborList::<2>::default();
-        list.build(&kernel, &pos, kernel.support());
-        let mut rho = vec![0.0; pos.len()];
-        density_summation(&list, &kernel, 1.0, 0..pos.len(), &mut rho);
-        let at = |x: Real, y: Real| pos.iter().position(|p| p[0] == x && p[1] == y).unwrap();
-        let (top, below) = (at(0.0, 0.0), at(0.0, -1.0));
+        let c = CrowdedTopLayer::new();
+        let (top, below) = (c.at(0.0, 0.0), c.at(0.0, -1.0));
         assert!(
-            rho[top] > 0.97 && rho[below] > 0.97,
+            c.rho[top] > 0.97 && c.rho[below] > 0.97,
             "{} {}",
-            rho[top],
-            rho[below]
+            c.rho[top],
+            c.rho[below]
         );
-        assert!(first_moment(&list, &kernel, top).norm() > 0.18);
-        assert!(first_moment(&list, &kernel, below).norm() < 0.06);
+        assert!(first_moment(&c.list, &c.kernel, top).norm() > 0.18);
+        assert!(first_moment(&c.list, &c.kernel, below).norm() < 0.06);
         let flags = |rule: FreeSurface| {
-            let mut flags = vec![false; pos.len()];
-            detect(&rule, &list, &kernel, 1.0, &rho, 0..pos.len(), &mut flags);
-            (flags[top], flags[below])
+            let f = c.flags(rule);
+            (f[top], f[below])
         };
         assert_eq!(flags(FreeSurface::with_dense_test()), (true, false));
         assert_eq!(flags(FreeSurface::default()), (false, false));
+    }
+
+    /// Eq. 4.3 on the crowded top layer, which the default rule leaves interior: of the
+    /// particles with a negative pressure, the one on the cut support joins the surface; the row
+    /// below it and a deep particle keep their suction, and a top-layer particle under pressure
+    /// stays interior.
+    #[test]
+    fn suction_is_released_on_a_cut_support_only() {
+        let c = CrowdedTopLayer::new();
+        let (top, next, below, deep) = (
+            c.at(0.0, 0.0),
+            c.at(0.75, 0.0),
+            c.at(0.0, -1.0),
+            c.at(0.0, -6.0),
+        );
+        let mut flags = c.flags(FreeSurface::default());
+        assert!(!flags[top] && !flags[next] && !flags[below] && !flags[deep]);
+        let mut pressure = vec![100.0; c.pos.len()];
+        for i in [top, below, deep] {
+            pressure[i] = -500.0;
+        }
+        let n = c.pos.len();
+        let released = release_suction(&c.list, &c.kernel, &pressure, 0..n, &mut flags);
+        assert_eq!(released, 1);
+        assert!(flags[top] && !flags[next] && !flags[below] && !flags[deep]);
+        // A second pass finds nothing more.
+        assert_eq!(
+            release_suction(&c.list, &c.kernel, &pressure, 0..n, &mut flags),
+            0
+        );
+    }
+
+    /// A lattice block (Δx = 1, h = 1.2 Δx) under a top row at 0.75 Δx spacing: a top layer
+    /// squeezed sideways, as against a wall at the waterline.
+    struct CrowdedTopLayer {
+        pos: Vec<Vector<2>>,
+        kernel: Kernel<2>,
+        list: NeighborList<2>,
+        rho: Vec<Real>,
+    }
+
+    impl CrowdedTopLayer {
+        fn new() -> Self {
+            let mut pos = Vec::new();
+            for ix in -12..=12 {
+                for iy in -12..0 {
+                    pos.push(Vector::<2>::new(ix as Real, iy as Real));
+                }
+            }
+            for k in -16..=16 {
+                pos.push(Vector::<2>::new(0.75 * k as Real, 0.0));
+            }
+            let kernel = Kernel::<2>::new(1.2);
+            let mut list = NeighborList::<2>::default();
+            list.build(&kernel, &pos, kernel.support());
+            let mut rho = vec![0.0; pos.len()];
+            density_summation(&list, &kernel, 1.0, 0..pos.len(), &mut rho);
+            Self {
+                pos,
+                kernel,
+                list,
+                rho,
+            }
+        }
+
+        fn at(&self, x: Real, y: Real) -> usize {
+            self.pos
+                .iter()
+                .position(|p| p[0] == x && p[1] == y)
+                .unwrap()
+        }
+
+        fn flags(&self, rule: FreeSurface) -> Vec<bool> {
+            let mut flags = vec![false; self.pos.len()];
+            let n = self.pos.len();
+            detect(
+                &rule,
+                &self.list,
+                &self.kernel,
+                1.0,
+                &self.rho,
+                0..n,
+                &mut flags,
+            );
+            flags
+        }
     }
 }

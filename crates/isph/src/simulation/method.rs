@@ -4,7 +4,7 @@
 
 use crate::boundary::Collision;
 use crate::boundary::{Extrapolation, WallCondition};
-use crate::fluid::free_surface::{FreeSurface, SurfaceDirection, SurfacePressure};
+use crate::fluid::free_surface::{FreeSurface, SurfaceDirection, SurfacePressure, SurfaceSuction};
 use crate::fluid::shifting::Shifting;
 use crate::fluid::turbulence::Turbulence;
 use crate::math::Real;
@@ -41,6 +41,8 @@ pub struct Method {
     pub free_surface: FreeSurface,
     /// Where the surface particles put `P = 0` (eq. 6.3b).
     pub surface_pressure: SurfacePressure,
+    /// Whether cut-support particles of negative pressure join the surface (eq. 4.3).
+    pub surface_suction: SurfaceSuction,
     /// Wall-row formulation of the PPE.
     pub wall: WallCondition,
     /// Form of the wall rows that extrapolate from the fluid (waterline and fallback rows).
@@ -59,6 +61,9 @@ pub struct Method {
 /// matrix has `det M < ε_M (tr M / D)^D` falls back to the standard gradient (a choice of this
 /// project; docs/theory.md §3.5).
 pub const DEFAULT_MOMENT_GUARD: Real = 1e-2;
+
+/// Further solves per solve that the hybrid preset allows the suction release (eq. 4.3) [-].
+pub const SUCTION_PASSES: usize = 3;
 
 /// Stabilization preset.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -118,6 +123,17 @@ impl Stabilization {
         }
     }
 
+    /// Suction on a cut support (eq. 4.3) of the preset: released for the hybrid scheme (at
+    /// most [`SUCTION_PASSES`] further solves), held for the paper's and Shao & Lo's.
+    pub fn surface_suction(self) -> SurfaceSuction {
+        match self {
+            Stabilization::Hybrid => SurfaceSuction::Released {
+                passes: SUCTION_PASSES,
+            },
+            Stabilization::Zhang2018 | Stabilization::None => SurfaceSuction::Held,
+        }
+    }
+
     /// Collision model of the preset.
     pub fn collision(self) -> Collision {
         match self {
@@ -138,6 +154,7 @@ impl Method {
             moment_guard: DEFAULT_MOMENT_GUARD,
             free_surface: FreeSurface::default(),
             surface_pressure: stabilization.surface_pressure(),
+            surface_suction: stabilization.surface_suction(),
             wall: WallCondition::default(),
             wall_extrapolation: Extrapolation::default(),
             density: OperatorDensity::default(),
@@ -162,7 +179,7 @@ mod tests {
         assert!(matches!(h.source, Source::Relaxed { .. }));
         assert_eq!(n.source, Source::DensityInvariant);
         // The paper's preset differs from the hybrid one in the source and the surface
-        // condition only.
+        // condition only (where P = 0 sits, and whether a cut support may hold suction).
         let z = Method::preset(Stabilization::Zhang2018);
         assert_eq!(z.source, Source::Mixed { alpha: 0.05 });
         assert_eq!(z.surface_pressure, SurfacePressure::AtParticles);
@@ -170,11 +187,14 @@ mod tests {
             Method {
                 source: h.source,
                 surface_pressure: h.surface_pressure,
+                surface_suction: h.surface_suction,
                 ..z
             },
             h
         );
         assert_ne!(h.surface_pressure, n.surface_pressure);
+        assert_eq!(z.surface_suction, SurfaceSuction::Held);
+        assert_ne!(h.surface_suction, n.surface_suction);
         assert_ne!(h.gradient, n.gradient);
         assert_eq!(n.shifting, Shifting::None);
         assert!(matches!(h.shifting, Shifting::Lind2012 { .. }));

@@ -3,7 +3,7 @@
 
 use super::{FailurePolicy, OperatorDensity, Simulation, StepError, BLOW_UP_SPEED_RATIO};
 use crate::boundary::{self, Collision};
-use crate::fluid::free_surface::{self};
+use crate::fluid::free_surface::{self, SurfaceSuction};
 use crate::fluid::shifting::{ShiftInputs, ShiftReport, Shifting};
 use crate::math::{max_by, sum_by, Real, Vector};
 use crate::pressure::assemble::AssemblyParams;
@@ -302,8 +302,38 @@ impl<const D: usize> Simulation<D> {
         self.scratch.assembly = assembly;
     }
 
-    /// S6: BiCGSTAB solve warm-started from `P^n`; applies the failure policy.
+    /// S6: the PPE solve, and with the suction released (eq. 4.3) the repeats of S5–S6 while
+    /// it flags cut-support particles of negative pressure: iterations summed, residual of the
+    /// last solve, converged if every solve was.
     pub(super) fn solve_pressure(&mut self) -> Result<PressureSolve, StepError> {
+        let mut solve = self.solve_once()?;
+        let SurfaceSuction::Released { passes } = self.params.method.surface_suction else {
+            return Ok(solve);
+        };
+        for _ in 0..passes {
+            let p = &mut self.particles;
+            let fluid = p.fluid();
+            let released = free_surface::release_suction(
+                &self.neighbors,
+                &self.kernel,
+                &p.pressure,
+                fluid.clone(),
+                &mut p.free_surface[fluid],
+            );
+            if released == 0 {
+                break;
+            }
+            self.assemble();
+            let again = self.solve_once()?;
+            solve.info.iterations += again.info.iterations;
+            solve.info.residual = again.info.residual;
+            solve.converged &= again.converged;
+        }
+        Ok(solve)
+    }
+
+    /// One BiCGSTAB solve warm-started from the pressure in place; applies the failure policy.
+    fn solve_once(&mut self) -> Result<PressureSolve, StepError> {
         let s = &mut self.scratch;
         let solved = s.solver.solve(
             std::mem::take(&mut s.assembly.matrix),
