@@ -24,11 +24,12 @@ const CLEARANCE: Real = 0.75;
 /// face, and it went into the body. Not every face: the far face of a thin plate lies behind the
 /// particle (`s < 0`), and its depth would throw the particle through the plate.
 ///
-/// The distance to the patch, not to its plane: at a convex corner the corner particle's face is
-/// a chamfer along the diagonal normal, and its plane passes `Δx/√2` from the two lattice fluid
-/// particles beside the corner, inside the clearance, though each lies a full `Δx/2` in front of
-/// the corner's faces. Measured against the plane, they were put back every step, and a body
-/// stirred still water round its convex corners (and every step of a staircase) without end.
+/// The distance to the patch, not to its plane, and at a lattice corner to the corner's two
+/// faces ([`faces_of`]), not to its chamfer: the corner particle's normal is the diagonal, and the
+/// diagonal plane passes `Δx/√2` from the two lattice fluid particles beside a convex corner,
+/// inside the clearance, though each lies a full `Δx/2` in front of the corner's faces. Measured
+/// against the plane, they were put back every step, and a body stirred still water round its
+/// convex corners (and every step of a staircase) without end.
 ///
 /// The patch, not the plane, also settles the lattice staircase (a tilted polygon edge): a fluid
 /// particle has two wall particles at exactly Δx there, the one straight behind it and a sideways
@@ -46,7 +47,7 @@ pub fn enforce_non_penetration<const D: usize>(
 ) -> usize {
     let f0 = particles.fluid().start;
     let walls = particles.walls();
-    let normal = &particles.normal;
+    let (normal, area) = (&particles.normal, &particles.area);
     let (boundary_pos, fluid_pos) = particles.position.split_at_mut(f0);
     let (boundary_vel, fluid_vel) = particles.velocity.split_at_mut(f0);
     let (boundary_pos, boundary_vel) = (&*boundary_pos, &*boundary_vel);
@@ -60,23 +61,28 @@ pub fn enforce_non_penetration<const D: usize>(
                 .iter()
                 .map(|&j| j as usize)
                 .filter(|j| walls.contains(j))
-                .map(|w| (w, Face::of(&(*r - boundary_pos[w]), &normal[w], spacing)));
+                .flat_map(|w| {
+                    let d = *r - boundary_pos[w];
+                    faces_of(&normal[w], area[w], spacing)
+                        .into_iter()
+                        .flatten()
+                        .map(move |(n, corner)| (w, n, Face::of(&d, &n, spacing, corner)))
+                });
             let nearest = faces
                 .clone()
-                .min_by(|a, b| a.1.distance_squared.total_cmp(&b.1.distance_squared));
-            let Some((nearest, face)) = nearest else {
+                .min_by(|a, b| a.2.distance_squared.total_cmp(&b.2.distance_squared));
+            let Some((nearest, nearest_n, face)) = nearest else {
                 return 0;
             };
-            let (depth, w) = faces
-                .filter(|(_, f)| f.in_front)
-                .filter_map(|(w, f)| f.depth.map(|d| (d, w)))
-                .chain(face.depth.map(|d| (d, nearest)))
+            let (depth, w, n) = faces
+                .filter(|(_, _, f)| f.in_front)
+                .filter_map(|(w, n, f)| f.depth.map(|d| (d, w, n)))
+                .chain(face.depth.map(|d| (d, nearest, nearest_n)))
                 .min_by(|a, b| a.0.total_cmp(&b.0))
-                .unwrap_or((0.0, nearest));
+                .unwrap_or((0.0, nearest, nearest_n));
             if depth >= 0.0 {
                 return 0;
             }
-            let n = normal[w];
             *r -= n * depth;
             let un = (*u - boundary_vel[w]).dot(&n);
             if un < 0.0 {
@@ -85,6 +91,34 @@ pub fn enforce_non_penetration<const D: usize>(
             1
         })
         .sum()
+}
+
+/// The faces of a wall particle of unit normal `n` and surface element `area` [m^(D−1)], each as
+/// its outward normal and whether it is one face of a corner: the particle's own patch, or, for a
+/// lattice corner in 2D (`area = √2 Δx`, a `Δx` on each of two perpendicular faces, `n` their
+/// diagonal), those two faces, `n` turned by ±45°.
+///
+/// Not the corner's chamfer: its patch (the diagonal, `Δx` wide, centred `Δx/2` out along `n`)
+/// sticks out of the body's faces by up to `0.21 Δx` at its ends, so a particle passing a convex
+/// corner half a clearance below its face was put back by `0.12 Δx` in one step (the jump of the
+/// chamfer's reach at `ℓ = γ`), which compressed its neighbours and gave the body's load a
+/// one-sample spike through the density term of the source (eq. 6.1).
+fn faces_of<const D: usize>(
+    n: &Vector<D>,
+    area: Real,
+    spacing: Real,
+) -> [Option<(Vector<D>, bool)>; 2] {
+    let corner = D == 2 && (area - std::f64::consts::SQRT_2 * spacing).abs() < 1e-6 * spacing;
+    if !corner {
+        return [Some((*n, false)), None];
+    }
+    let h = std::f64::consts::FRAC_1_SQRT_2;
+    let (mut a, mut b) = (*n, *n);
+    a[0] = h * (n[0] - n[1]);
+    a[1] = h * (n[0] + n[1]);
+    b[0] = h * (n[0] + n[1]);
+    b[1] = h * (n[1] - n[0]);
+    [Some((a, true)), Some((b, true))]
 }
 
 /// Where a point at `d = r − r_w` [m] lies against the face of wall particle `w`: the patch of
@@ -96,20 +130,24 @@ struct Face {
     /// `s > 0`: the point is on the fluid side of `r_w`.
     in_front: bool,
     /// `s − Δx/2 − √(γ² − ℓ²)` [m] with the gap `γ = (CLEARANCE − ½) Δx`, negative inside the
-    /// clearance; `None` where `ℓ ≥ γ` (the point lies beside the patch, out of its reach).
+    /// clearance; `None` where `ℓ ≥ γ` (the point lies beside the patch, out of its reach), and
+    /// for a corner's face also where `ℓ > 0` behind the patch's plane (`s < Δx/2`): beside the
+    /// convex end of a corner's face and behind it lies the other face's side of the corner,
+    /// outside the body (the inner end meets the next wall particle's patch, which reaches it).
     depth: Option<Real>,
 }
 
 impl Face {
-    fn of<const D: usize>(d: &Vector<D>, n: &Vector<D>, spacing: Real) -> Self {
+    fn of<const D: usize>(d: &Vector<D>, n: &Vector<D>, spacing: Real, corner: bool) -> Self {
         let s = d.dot(n);
         let half = 0.5 * spacing;
         let beside = ((d - n * s).norm() - half).max(0.0);
         let gap = (CLEARANCE - 0.5) * spacing;
+        let reach = beside < gap && !(corner && beside > 0.0 && s < half);
         Face {
             distance_squared: (s - half).powi(2) + beside * beside,
             in_front: s > 0.0,
-            depth: (beside < gap).then(|| s - half - (gap * gap - beside * beside).sqrt()),
+            depth: reach.then(|| s - half - (gap * gap - beside * beside).sqrt()),
         }
     }
 }
@@ -183,8 +221,8 @@ mod tests {
 
     /// A particle closer than `0.25 Δx` to a face is put back `0.75 Δx` in front of the wall
     /// layer along the face's normal and loses its velocity into the wall; one that came to the
-    /// corner along the diagonal (0.72 Δx from the corner particle, the corner itself at
-    /// `Δx/√2`) is put back along the diagonal.
+    /// convex corner along the diagonal (0.72 Δx from the corner particle, 0.013 Δx from the
+    /// corner itself) is put back along one of the corner's faces, `0.25 Δx` from the corner.
     #[test]
     fn a_particle_too_close_to_a_face_is_put_back() {
         let (mut p, list) = step();
@@ -193,21 +231,44 @@ mod tests {
         p.velocity[side] = Vector::<2>::new(-0.2, 0.1);
         let diagonal = fluid_at(&p, Vector::<2>::new(0.35, 0.35));
         let inward = Vector::<2>::new(1.0, 1.0).normalize();
-        p.position[diagonal] = Vector::<2>::new(0.25, 0.25) + inward * (0.72 * DX);
+        let start = Vector::<2>::new(0.25, 0.25) + inward * (0.72 * DX);
+        p.position[diagonal] = start;
         assert_eq!(enforce_non_penetration(&mut p, &list, DX), 2);
         assert!((p.position[side] - Vector::<2>::new(0.325, 0.15)).norm() < 1e-12);
         assert!((p.velocity[side] - Vector::<2>::new(0.0, 0.1)).norm() < 1e-12);
-        let back = p.position[diagonal] - Vector::<2>::new(0.25, 0.25);
-        assert!(
-            (back - inward * (CLEARANCE * DX)).norm() < 1e-12,
-            "{back:?}"
+        let moved = p.position[diagonal] - start;
+        let along_a_face = moved.x.abs() < 1e-12 || moved.y.abs() < 1e-12;
+        assert!(along_a_face && moved.min() >= 0.0, "{moved:?}");
+        let from_corner = (p.position[diagonal] - Vector::<2>::new(0.3, 0.3)).norm();
+        assert!((from_corner - 0.25 * DX).abs() < 1e-12, "{from_corner}");
+    }
+
+    /// A particle passing over the convex corner, `0.33 Δx` above the top face and `0.725 Δx`
+    /// in from the side face's line (the spike of record 0045 at the fixed box's lower corner,
+    /// mirrored): it is clear of the top face by more than the clearance, and it is left alone.
+    /// The corner's chamfer reached it (`ℓ` = 0.246 Δx < γ, behind the chamfer's plane) and put
+    /// it back by 0.12 Δx along the diagonal in one step.
+    #[test]
+    fn a_particle_passing_a_convex_corner_is_not_moved() {
+        let (mut p, list) = step();
+        let i = fluid_at(&p, Vector::<2>::new(0.35, 0.35));
+        let passing = Vector::<2>::new(0.2275, 0.333);
+        p.position[i] = passing;
+        assert_eq!(enforce_non_penetration(&mut p, &list, DX), 0);
+        assert_eq!(p.position[i], passing);
+        let chamfer = Face::of(
+            &(passing - Vector::<2>::new(0.25, 0.25)),
+            &Vector::<2>::new(1.0, 1.0).normalize(),
+            DX,
+            false,
         );
+        assert!(chamfer.depth.unwrap() < -0.1 * DX, "{:?}", chamfer.depth);
     }
 
     /// A particle that slipped into the step just below the convex corner, where the side face's
-    /// patch ends: it lies nearest to the side face, but beside it (0.27 Δx beyond its end, out of
-    /// its reach), while it has crossed the corner's diagonal face. The corner's face puts it
-    /// back, out of the step, to the clearance of that face.
+    /// regular patch ends (0.27 Δx beyond its end, out of its reach): the corner particle's side
+    /// face lies straight in front of it and puts it back, out of the step, to the clearance of
+    /// that face.
     #[test]
     fn a_particle_inside_a_convex_corner_is_put_back() {
         let (mut p, list) = step();
@@ -216,11 +277,6 @@ mod tests {
         p.position[i] = inside;
         assert_eq!(enforce_non_penetration(&mut p, &list, DX), 1);
         let r = p.position[i];
-        assert!(r.x > 0.3, "{r:?} still inside the step");
-        let corner = Vector::<2>::new(0.25, 0.25);
-        let n = Vector::<2>::new(1.0, 1.0).normalize();
-        let face = Face::of(&(r - corner), &n, DX);
-        assert!(face.depth.unwrap().abs() < 1e-12, "{:?}", face.depth);
-        assert!(((r - inside).normalize() - n).norm() < 1e-12);
+        assert!((r - Vector::<2>::new(0.325, 0.227)).norm() < 1e-12, "{r:?}");
     }
 }
