@@ -22,6 +22,15 @@ pub(super) struct PressureSolve {
     pub(super) converged: bool,
 }
 
+impl PressureSolve {
+    /// Adds a repeated solve: iterations summed, the residual of the last, converged if both were.
+    fn absorb(&mut self, again: PressureSolve) {
+        self.info.iterations += again.info.iterations;
+        self.info.residual = again.info.residual;
+        self.converged &= again.converged;
+    }
+}
+
 /// What the pressure stages S4–S6 report; the floating-body coupling (S6b) repeats them and
 /// updates it.
 pub(super) struct PressureStages {
@@ -324,10 +333,7 @@ impl<const D: usize> Simulation<D> {
                 break;
             }
             self.assemble();
-            let again = self.solve_once()?;
-            solve.info.iterations += again.info.iterations;
-            solve.info.residual = again.info.residual;
-            solve.converged &= again.converged;
+            solve.absorb(self.solve_once()?);
         }
         Ok(solve)
     }
@@ -402,10 +408,7 @@ impl<const D: usize> Simulation<D> {
             }
             pressure.max_divergence = self.evaluate_source(dt);
             self.assemble();
-            let again = self.solve_pressure()?;
-            pressure.solve.info.iterations += again.info.iterations;
-            pressure.solve.info.residual = again.info.residual;
-            pressure.solve.converged &= again.converged;
+            pressure.solve.absorb(self.solve_pressure()?);
             extra += 1;
         }
     }
