@@ -3,7 +3,7 @@
 
 use crate::structures::{DampingSpec, StructureSpec, TankMotionSpec, WavemakerSpec};
 use isph::bodies::Coupling;
-use isph::boundary::Collision;
+use isph::boundary::{Collision, WallApproach};
 use isph::boundary::{Extrapolation, WallCondition};
 use isph::fluid::free_surface::{FreeSurface, SurfacePressure, SurfaceSuction};
 use isph::fluid::shifting::Shifting;
@@ -297,6 +297,11 @@ pub struct MethodSpec {
     pub wall_condition: WallCondition,
     /// Extrapolated wall rows (waterline, fallback): `"hydrostatic"` (default) or `"normal"`.
     pub wall_extrapolation: Extrapolation,
+    /// How a particle's approach to a wall ends (eq. 5.4b): `"stopped"` (default; its velocity
+    /// into the wall is removed in the step it reaches the clearance) or
+    /// `{ relaxed = { time = 0.447 } }` (its speed towards the face is at most the gap left
+    /// over `τ = time · h/u_ref`).
+    pub wall_approach: WallApproach,
     /// Density in the Laplacian and the corrector: `"rest"` (default) or `"predicted"`.
     pub density: OperatorDensity,
     /// Particle shifting: `"none"`, `{ lind2012 = { diffusion = { velocity = { a = 2.0 } },
@@ -329,6 +334,7 @@ impl Default for MethodSpec {
             surface_suction: None,
             wall_condition: WallCondition::default(),
             wall_extrapolation: Extrapolation::default(),
+            wall_approach: WallApproach::default(),
             density: OperatorDensity::default(),
             shifting: None,
             turbulence: Turbulence::default(),
@@ -758,6 +764,7 @@ impl Case {
             surface_suction: m.surface_suction(),
             wall: m.wall_condition,
             wall_extrapolation: m.wall_extrapolation,
+            wall_approach: m.wall_approach,
             density: m.density,
             shifting: m.shifting(),
             turbulence: m.turbulence,

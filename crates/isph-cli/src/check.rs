@@ -2,6 +2,7 @@
 
 use crate::case::{field_line, CaseError, LoadedCase};
 use isph::bodies::Motion;
+use isph::boundary::WallApproach;
 use isph::fluid::free_surface::{FreeSurface, SurfacePressure, SurfaceSuction};
 use isph::fluid::shifting::{Diffusion, Shifting};
 use isph::math::Real;
@@ -284,6 +285,9 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
         )?;
     }
     in_range("method.moment_guard", m.moment_guard, 1e-8, 0.999)?;
+    if let WallApproach::Relaxed { time } = m.wall_approach {
+        in_range("method.wall_approach.relaxed.time", time, 0.01, 100.0)?;
+    }
     check_shifting(m.shifting(), &in_range, &fail)?;
     match m.free_surface {
         FreeSurface::Mixed {
@@ -717,7 +721,7 @@ pub fn summary(loaded: &LoadedCase) -> String {
     );
     let _ = writeln!(
         s,
-        "method      stabilization {:?}: source {:?}, projection {:?}, gradient {:?}, shifting {:?}, collision {:?}, wall {:?} (extrapolation {:?}), free surface {:?}, surface pressure {:?}, surface suction {:?}",
+        "method      stabilization {:?}: source {:?}, projection {:?}, gradient {:?}, shifting {:?}, collision {:?}, wall {:?} (extrapolation {:?}, approach {:?}), free surface {:?}, surface pressure {:?}, surface suction {:?}",
         c.method.stabilization,
         c.method.source(),
         c.method.projection,
@@ -726,6 +730,7 @@ pub fn summary(loaded: &LoadedCase) -> String {
         c.method.collision(),
         c.method.wall_condition,
         c.method.wall_extrapolation,
+        c.method.wall_approach,
         c.method.free_surface,
         c.method.surface_pressure(),
         c.method.surface_suction()

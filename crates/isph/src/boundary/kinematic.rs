@@ -5,10 +5,41 @@ use crate::math::{Real, Vector};
 use crate::neighbors::NeighborList;
 use crate::particles::Particles;
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
 /// Closest approach of a fluid particle centre to a wall particle along its normal, in units of
 /// Δx (the wall face itself is at ½).
 const CLEARANCE: Real = 0.75;
+
+/// How a fluid particle's approach to a wall face ends (the `wall_approach` key of the case;
+/// docs/theory.md §5.4, eq. 5.4b).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum WallApproach {
+    /// In the step it reaches the clearance (default): eq. 5.4 puts the particle back and
+    /// removes its whole velocity into the wall at once.
+    #[default]
+    Stopped,
+    /// Over a relaxation time: a particle whose distance `d ≥ 0` to the clearance it would cross
+    /// within `τ` at its speed towards the face has that speed cut to `d/τ`,
+    /// `(u − U)·n ← max((u − U)·n, −d/τ)` (eq. 5.4b), with `τ = c_τ h/u_ref` as the density
+    /// term's relaxation time (eq. 6.1b); eq. 5.4 still puts back what crosses the clearance.
+    Relaxed {
+        /// `c_τ`, the relaxation time in units of `h/u_ref` [-] (0.447, the density term's).
+        time: Real,
+    },
+}
+
+impl WallApproach {
+    /// The relaxation time `τ` \[s\] for the crossing time `h/u_ref` \[s\], `None` when the
+    /// approach is stopped.
+    pub fn relaxation_time(&self, crossing: Real) -> Option<Real> {
+        match *self {
+            WallApproach::Stopped => None,
+            WallApproach::Relaxed { time } => Some(time * crossing),
+        }
+    }
+}
 
 /// Kinematic wall condition on positions (after stages S8–S9, docs/theory.md §5.4, eq. 5.4): a
 /// fluid particle whose centre comes closer than `(CLEARANCE − ½) Δx` = 0.25 Δx to the face of a
@@ -40,10 +71,19 @@ const CLEARANCE: Real = 0.75;
 /// The pressure alone keeps interior particles off the walls; free-surface particles carry
 /// `P = 0` and, in thin jets along a wall, nothing else stops them. Returns how many particles
 /// were corrected (reported every step, so a case that relies on it shows it).
+///
+/// With a relaxation time `relaxation` \[s\] ([`WallApproach::Relaxed`]), a particle outside
+/// the clearance of its deepest face, at distance `d` from it, that approaches the face faster
+/// than `d/relaxation` is slowed to that speed (eq. 5.4b); it is not counted. Stopped at once
+/// instead, a particle's momentum into the wall, `m (u − U)·n`, is removed in one step: the
+/// next solve answers the jump of its velocity against its neighbours' with a pressure pulse of
+/// order `ρ0 |(u − U)·n| h/Δt` round it, and the body's load with a one-sample spike that grows
+/// as the step shrinks.
 pub fn enforce_non_penetration<const D: usize>(
     particles: &mut Particles<D>,
     list: &NeighborList<D>,
     spacing: Real,
+    relaxation: Option<Real>,
 ) -> usize {
     let f0 = particles.fluid().start;
     let walls = particles.walls();
@@ -80,11 +120,16 @@ pub fn enforce_non_penetration<const D: usize>(
                 .chain(face.depth.map(|d| (d, nearest, nearest_n)))
                 .min_by(|a, b| a.0.total_cmp(&b.0))
                 .unwrap_or((0.0, nearest, nearest_n));
+            let un = (*u - boundary_vel[w]).dot(&n);
             if depth >= 0.0 {
+                if let Some(tau) = relaxation {
+                    if un * tau < -depth {
+                        *u -= n * (un + depth / tau);
+                    }
+                }
                 return 0;
             }
             *r -= n * depth;
-            let un = (*u - boundary_vel[w]).dot(&n);
             if un < 0.0 {
                 *u -= n * un;
             }
@@ -215,7 +260,7 @@ mod tests {
             .unwrap();
         assert!((p.normal[corner] - Vector::<2>::new(1.0, 1.0).normalize()).norm() < 1e-12);
         let before = p.position.clone();
-        assert_eq!(enforce_non_penetration(&mut p, &list, DX), 0);
+        assert_eq!(enforce_non_penetration(&mut p, &list, DX, None), 0);
         assert_eq!(p.position, before);
     }
 
@@ -233,7 +278,7 @@ mod tests {
         let inward = Vector::<2>::new(1.0, 1.0).normalize();
         let start = Vector::<2>::new(0.25, 0.25) + inward * (0.72 * DX);
         p.position[diagonal] = start;
-        assert_eq!(enforce_non_penetration(&mut p, &list, DX), 2);
+        assert_eq!(enforce_non_penetration(&mut p, &list, DX, None), 2);
         assert!((p.position[side] - Vector::<2>::new(0.325, 0.15)).norm() < 1e-12);
         assert!((p.velocity[side] - Vector::<2>::new(0.0, 0.1)).norm() < 1e-12);
         let moved = p.position[diagonal] - start;
@@ -241,6 +286,31 @@ mod tests {
         assert!(along_a_face && moved.min() >= 0.0, "{moved:?}");
         let from_corner = (p.position[diagonal] - Vector::<2>::new(0.3, 0.3)).norm();
         assert!((from_corner - 0.25 * DX).abs() < 1e-12, "{from_corner}");
+    }
+
+    /// Relaxed (eq. 5.4b, `τ` = 0.01 s): a particle on the lattice beside the step's side face,
+    /// `0.25 Δx` = 0.025 m from the clearance, approaching at 5 m/s (it would cross within `τ`)
+    /// is slowed to `d/τ` = 2.5 m/s and keeps its speed along the face; one approaching at
+    /// 1 m/s (0.01 m within `τ`) and one leaving keep their velocities; nothing is moved or
+    /// counted. Stopped, the fast one is left alone until it reaches the clearance.
+    #[test]
+    fn a_fast_approach_to_a_face_is_slowed_over_the_relaxation_time() {
+        let (mut p, list) = step();
+        let fast = fluid_at(&p, Vector::<2>::new(0.35, 0.15));
+        let slow = fluid_at(&p, Vector::<2>::new(0.35, 0.05));
+        let leaving = fluid_at(&p, Vector::<2>::new(0.35, 0.25));
+        p.velocity[fast] = Vector::<2>::new(-5.0, 0.3);
+        p.velocity[slow] = Vector::<2>::new(-1.0, 0.3);
+        p.velocity[leaving] = Vector::<2>::new(5.0, 0.3);
+        let (position, velocity) = (p.position.clone(), p.velocity.clone());
+        assert_eq!(enforce_non_penetration(&mut p, &list, DX, None), 0);
+        assert_eq!((&p.position, &p.velocity), (&position, &velocity));
+        assert_eq!(enforce_non_penetration(&mut p, &list, DX, Some(0.01)), 0);
+        assert_eq!(p.position, position);
+        assert!((p.velocity[fast] - Vector::<2>::new(-2.5, 0.3)).norm() < 1e-12);
+        for i in (0..p.len()).filter(|&i| i != fast) {
+            assert_eq!(p.velocity[i], velocity[i], "particle {i}");
+        }
     }
 
     /// A particle passing over the convex corner, `0.33 Δx` above the top face and `0.725 Δx`
@@ -254,7 +324,7 @@ mod tests {
         let i = fluid_at(&p, Vector::<2>::new(0.35, 0.35));
         let passing = Vector::<2>::new(0.2275, 0.333);
         p.position[i] = passing;
-        assert_eq!(enforce_non_penetration(&mut p, &list, DX), 0);
+        assert_eq!(enforce_non_penetration(&mut p, &list, DX, None), 0);
         assert_eq!(p.position[i], passing);
         let chamfer = Face::of(
             &(passing - Vector::<2>::new(0.25, 0.25)),
@@ -275,7 +345,7 @@ mod tests {
         let i = fluid_at(&p, Vector::<2>::new(0.35, 0.25));
         let inside = Vector::<2>::new(0.29975, 0.227);
         p.position[i] = inside;
-        assert_eq!(enforce_non_penetration(&mut p, &list, DX), 1);
+        assert_eq!(enforce_non_penetration(&mut p, &list, DX, None), 1);
         let r = p.position[i];
         assert!((r - Vector::<2>::new(0.325, 0.227)).norm() < 1e-12, "{r:?}");
     }

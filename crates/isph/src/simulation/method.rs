@@ -2,7 +2,7 @@
 //! stabilization presets (docs/theory.md §7.5): the `stabilization` key of the case picks the source term, pressure gradient, shifting and collision model together; a case may
 //! still set any of them on its own, which then overrides the preset.
 
-use crate::boundary::Collision;
+use crate::boundary::{Collision, WallApproach};
 use crate::boundary::{Extrapolation, WallCondition};
 use crate::fluid::free_surface::{FreeSurface, SurfaceDirection, SurfacePressure, SurfaceSuction};
 use crate::fluid::shifting::Shifting;
@@ -47,6 +47,8 @@ pub struct Method {
     pub wall: WallCondition,
     /// Form of the wall rows that extrapolate from the fluid (waterline and fallback rows).
     pub wall_extrapolation: Extrapolation,
+    /// How a fluid particle's approach to a wall face ends (eq. 5.4b).
+    pub wall_approach: WallApproach,
     /// Density used by the Laplacian and the corrector.
     pub density: OperatorDensity,
     /// Particle shifting.
@@ -157,6 +159,7 @@ impl Method {
             surface_suction: stabilization.surface_suction(),
             wall: WallCondition::default(),
             wall_extrapolation: Extrapolation::default(),
+            wall_approach: WallApproach::default(),
             density: OperatorDensity::default(),
             shifting: stabilization.shifting(),
             turbulence: Turbulence::default(),

@@ -566,7 +566,13 @@ impl<const D: usize> Simulation<D> {
 
     /// The kinematic wall condition on positions (eq. 5.4); returns the particles corrected.
     pub(super) fn enforce_non_penetration(&mut self) -> usize {
-        boundary::enforce_non_penetration(&mut self.particles, &self.neighbors, self.params.spacing)
+        let crossing = self.kernel.smoothing_length() / self.params.time_step.velocity_scale;
+        boundary::enforce_non_penetration(
+            &mut self.particles,
+            &self.neighbors,
+            self.params.spacing,
+            self.params.method.wall_approach.relaxation_time(crossing),
+        )
     }
 
     /// S10 damping zones, then S11: the clock moves to `t_next`, spilled particles are removed,
