@@ -20,10 +20,13 @@ pub enum WallApproach {
     /// removes its whole velocity into the wall at once.
     #[default]
     Stopped,
-    /// Over a relaxation time: a particle whose distance `d ≥ 0` to the clearance it would cross
-    /// within `τ` at its speed towards the face has that speed cut to `d/τ`,
-    /// `(u − U)·n ← max((u − U)·n, −d/τ)` (eq. 5.4b), with `τ = c_τ h/u_ref` as the density
-    /// term's relaxation time (eq. 6.1b); eq. 5.4 still puts back what crosses the clearance.
+    /// Over a relaxation time, for the particle's own velocity: a particle at distance `d ≥ 0`
+    /// from the clearance that approaches the face (`(u − U)·n < 0`) and whose velocity towards
+    /// it beyond its fluid neighbours' kernel mean `ū` would take it across within `τ` has that
+    /// part cut to `d/τ`,
+    /// `(u − ū)·n ← max((u − ū)·n, −d/τ)` (eq. 5.4b), with `τ = c_τ h/u_ref` as the density
+    /// term's relaxation time (eq. 6.1b). The flow's part, `(ū − U)·n`, is left to the
+    /// pressure and to eq. 5.4, which still puts back what crosses the clearance.
     Relaxed {
         /// `c_τ`, the relaxation time in units of `h/u_ref` [-] (0.447, the density term's).
         time: Real,
@@ -73,19 +76,29 @@ impl WallApproach {
 /// were corrected (reported every step, so a case that relies on it shows it).
 ///
 /// With a relaxation time `relaxation` \[s\] ([`WallApproach::Relaxed`]), a particle outside
-/// the clearance of its deepest face, at distance `d` from it, that approaches the face faster
-/// than `d/relaxation` is slowed to that speed (eq. 5.4b); it is not counted. Stopped at once
-/// instead, a particle's momentum into the wall, `m (u − U)·n`, is removed in one step: the
-/// next solve answers the jump of its velocity against its neighbours' with a pressure pulse of
-/// order `ρ0 |(u − U)·n| h/Δt` round it, and the body's load with a one-sample spike that grows
-/// as the step shrinks.
+/// the clearance of its deepest face, at distance `d` from it, that approaches the face and whose
+/// own velocity towards it, `(u − ū)·n` with `ū = Σ_j W_ij u_j / Σ_j W_ij` over its fluid neighbours, exceeds
+/// `d/relaxation` is slowed to that (eq. 5.4b; a particle without fluid neighbours has `ū = U`);
+/// it is not counted. `ū` is taken from a copy of the fluid's velocities made first in
+/// `velocity_snapshot` (fluid order, any content on entry), so the result does not depend on the
+/// thread count. Stopped at once instead, a particle's momentum into the wall, `m (u − U)·n`, is
+/// removed in one step: the next solve answers the jump of its velocity against its neighbours'
+/// with a pressure pulse of order `ρ0 |(u − U)·n| h/Δt` round it, and the body's load with a
+/// one-sample spike that grows as the step shrinks.
 pub fn enforce_non_penetration<const D: usize>(
     particles: &mut Particles<D>,
     list: &NeighborList<D>,
     spacing: Real,
     relaxation: Option<Real>,
+    velocity_snapshot: &mut Vec<Vector<D>>,
 ) -> usize {
-    let f0 = particles.fluid().start;
+    let fluid = particles.fluid();
+    let f0 = fluid.start;
+    velocity_snapshot.clear();
+    if relaxation.is_some() {
+        velocity_snapshot.extend_from_slice(&particles.velocity[fluid.clone()]);
+    }
+    let neighbours = &*velocity_snapshot;
     let walls = particles.walls();
     let (normal, area) = (&particles.normal, &particles.area);
     let (boundary_pos, fluid_pos) = particles.position.split_at_mut(f0);
@@ -123,8 +136,21 @@ pub fn enforce_non_penetration<const D: usize>(
             let un = (*u - boundary_vel[w]).dot(&n);
             if depth >= 0.0 {
                 if let Some(tau) = relaxation {
-                    if un * tau < -depth {
-                        *u -= n * (un + depth / tau);
+                    let (weight, sum) = list
+                        .row(f0 + k)
+                        .iter()
+                        .filter(|(j, _)| fluid.contains(j))
+                        .fold((0.0, Vector::<D>::zeros()), |(s, v), (j, g)| {
+                            (s + g.w(), v + neighbours[j - f0] * g.w())
+                        });
+                    let mean = if weight > 0.0 {
+                        sum / weight
+                    } else {
+                        boundary_vel[w]
+                    };
+                    let own = (*u - mean).dot(&n);
+                    if un < 0.0 && own * tau < -depth {
+                        *u -= n * (own + depth / tau);
                     }
                 }
                 return 0;
@@ -260,7 +286,10 @@ mod tests {
             .unwrap();
         assert!((p.normal[corner] - Vector::<2>::new(1.0, 1.0).normalize()).norm() < 1e-12);
         let before = p.position.clone();
-        assert_eq!(enforce_non_penetration(&mut p, &list, DX, None), 0);
+        assert_eq!(
+            enforce_non_penetration(&mut p, &list, DX, None, &mut Vec::new()),
+            0
+        );
         assert_eq!(p.position, before);
     }
 
@@ -278,7 +307,10 @@ mod tests {
         let inward = Vector::<2>::new(1.0, 1.0).normalize();
         let start = Vector::<2>::new(0.25, 0.25) + inward * (0.72 * DX);
         p.position[diagonal] = start;
-        assert_eq!(enforce_non_penetration(&mut p, &list, DX, None), 2);
+        assert_eq!(
+            enforce_non_penetration(&mut p, &list, DX, None, &mut Vec::new()),
+            2
+        );
         assert!((p.position[side] - Vector::<2>::new(0.325, 0.15)).norm() < 1e-12);
         assert!((p.velocity[side] - Vector::<2>::new(0.0, 0.1)).norm() < 1e-12);
         let moved = p.position[diagonal] - start;
@@ -288,29 +320,46 @@ mod tests {
         assert!((from_corner - 0.25 * DX).abs() < 1e-12, "{from_corner}");
     }
 
-    /// Relaxed (eq. 5.4b, `τ` = 0.01 s): a particle on the lattice beside the step's side face,
-    /// `0.25 Δx` = 0.025 m from the clearance, approaching at 5 m/s (it would cross within `τ`)
-    /// is slowed to `d/τ` = 2.5 m/s and keeps its speed along the face; one approaching at
-    /// 1 m/s (0.01 m within `τ`) and one leaving keep their velocities; nothing is moved or
-    /// counted. Stopped, the fast one is left alone until it reaches the clearance.
+    /// Relaxed (eq. 5.4b, `τ` = 0.01 s), in still water: a particle on the lattice beside the
+    /// step's side face, `0.25 Δx` = 0.025 m from the clearance, approaching at 5 m/s alone (it
+    /// would cross within `τ`) is slowed to `d/τ` = 2.5 m/s and keeps its speed along the face;
+    /// approaching at 1 m/s (0.01 m within `τ`) or leaving, it keeps its velocity; nothing is
+    /// moved or counted. Stopped, the fast one is left alone until it reaches the clearance. When
+    /// all the water approaches the face at 5 m/s, the velocity is the flow's, not the
+    /// particle's own, and it is left to the pressure.
     #[test]
-    fn a_fast_approach_to_a_face_is_slowed_over_the_relaxation_time() {
-        let (mut p, list) = step();
-        let fast = fluid_at(&p, Vector::<2>::new(0.35, 0.15));
-        let slow = fluid_at(&p, Vector::<2>::new(0.35, 0.05));
-        let leaving = fluid_at(&p, Vector::<2>::new(0.35, 0.25));
-        p.velocity[fast] = Vector::<2>::new(-5.0, 0.3);
-        p.velocity[slow] = Vector::<2>::new(-1.0, 0.3);
-        p.velocity[leaving] = Vector::<2>::new(5.0, 0.3);
-        let (position, velocity) = (p.position.clone(), p.velocity.clone());
-        assert_eq!(enforce_non_penetration(&mut p, &list, DX, None), 0);
-        assert_eq!((&p.position, &p.velocity), (&position, &velocity));
-        assert_eq!(enforce_non_penetration(&mut p, &list, DX, Some(0.01)), 0);
-        assert_eq!(p.position, position);
-        assert!((p.velocity[fast] - Vector::<2>::new(-2.5, 0.3)).norm() < 1e-12);
-        for i in (0..p.len()).filter(|&i| i != fast) {
-            assert_eq!(p.velocity[i], velocity[i], "particle {i}");
+    fn a_particles_own_fast_approach_to_a_face_is_slowed_over_the_relaxation_time() {
+        let beside = Vector::<2>::new(0.35, 0.15);
+        let relaxed = |u: Vector<2>| {
+            let (mut p, list) = step();
+            let i = fluid_at(&p, beside);
+            p.velocity[i] = u;
+            let (position, velocity) = (p.position.clone(), p.velocity.clone());
+            assert_eq!(
+                enforce_non_penetration(&mut p, &list, DX, None, &mut Vec::new()),
+                0
+            );
+            assert_eq!((&p.position, &p.velocity), (&position, &velocity));
+            let n = enforce_non_penetration(&mut p, &list, DX, Some(0.01), &mut Vec::new());
+            assert_eq!((n, &p.position), (0, &position));
+            for j in (0..p.len()).filter(|&j| j != i) {
+                assert_eq!(p.velocity[j], velocity[j], "particle {j}");
+            }
+            p.velocity[i]
+        };
+        let fast = relaxed(Vector::<2>::new(-5.0, 0.3));
+        assert!(
+            (fast - Vector::<2>::new(-2.5, 0.3)).norm() < 1e-12,
+            "{fast:?}"
+        );
+        for u in [Vector::<2>::new(-1.0, 0.3), Vector::<2>::new(5.0, 0.3)] {
+            assert_eq!(relaxed(u), u);
         }
+        let (mut p, list) = step();
+        let flow = Vector::<2>::new(-5.0, 0.0);
+        p.fluid().for_each(|j| p.velocity[j] = flow);
+        enforce_non_penetration(&mut p, &list, DX, Some(0.01), &mut Vec::new());
+        assert_eq!(p.velocity[fluid_at(&p, beside)], flow);
     }
 
     /// A particle passing over the convex corner, `0.33 Δx` above the top face and `0.725 Δx`
@@ -324,7 +373,10 @@ mod tests {
         let i = fluid_at(&p, Vector::<2>::new(0.35, 0.35));
         let passing = Vector::<2>::new(0.2275, 0.333);
         p.position[i] = passing;
-        assert_eq!(enforce_non_penetration(&mut p, &list, DX, None), 0);
+        assert_eq!(
+            enforce_non_penetration(&mut p, &list, DX, None, &mut Vec::new()),
+            0
+        );
         assert_eq!(p.position[i], passing);
         let chamfer = Face::of(
             &(passing - Vector::<2>::new(0.25, 0.25)),
@@ -345,7 +397,10 @@ mod tests {
         let i = fluid_at(&p, Vector::<2>::new(0.35, 0.25));
         let inside = Vector::<2>::new(0.29975, 0.227);
         p.position[i] = inside;
-        assert_eq!(enforce_non_penetration(&mut p, &list, DX, None), 1);
+        assert_eq!(
+            enforce_non_penetration(&mut p, &list, DX, None, &mut Vec::new()),
+            1
+        );
         let r = p.position[i];
         assert!((r - Vector::<2>::new(0.325, 0.227)).norm() < 1e-12, "{r:?}");
     }

@@ -14,7 +14,8 @@ pub(super) struct Scratch<const D: usize> {
     pub(super) viscous: Vec<Vector<D>>,
     /// `∇·u*` of S4, turned into the PPE source `b` in place.
     pub(super) source: Vec<Real>,
-    /// The pressure gradient of S7 (fluid).
+    /// The pressure gradient of S7 (fluid); after S8 the fluid's velocities copied by the
+    /// collision model and by the relaxed wall approach (eq. 5.4b).
     pub(super) gradient: Vec<Vector<D>>,
     pub(super) assembly: Assembly,
     pub(super) solver: Solver,

@@ -572,6 +572,7 @@ impl<const D: usize> Simulation<D> {
             &self.neighbors,
             self.params.spacing,
             self.params.method.wall_approach.relaxation_time(crossing),
+            &mut self.scratch.gradient,
         )
     }
 
