@@ -135,7 +135,7 @@ pub fn enforce_non_penetration<const D: usize>(
                 .unwrap_or((0.0, nearest, nearest_n));
             let un = (*u - boundary_vel[w]).dot(&n);
             if depth >= 0.0 {
-                if let Some(tau) = relaxation {
+                if let Some(tau) = relaxation.filter(|_| un < 0.0) {
                     let (weight, sum) = list
                         .row(f0 + k)
                         .iter()
@@ -149,7 +149,7 @@ pub fn enforce_non_penetration<const D: usize>(
                         boundary_vel[w]
                     };
                     let own = (*u - mean).dot(&n);
-                    if un < 0.0 && own * tau < -depth {
+                    if own * tau < -depth {
                         *u -= n * (own + depth / tau);
                     }
                 }
