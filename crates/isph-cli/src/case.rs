@@ -17,7 +17,7 @@ use isph::pressure::source::Source;
 use isph::probes::Probe;
 use isph::scene::{self, Scene, SceneBodies};
 use isph::simulation::Stabilization;
-use isph::simulation::{FailurePolicy, Method, OperatorDensity, Params, Simulation};
+use isph::simulation::{FailurePolicy, Method, OperatorDensity, Packing, Params, Simulation};
 use isph::sph::operators::{Divergence, Gradient};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -119,6 +119,11 @@ pub struct ParticleSpec {
     /// Smoothing ratio h/Δx [-], in [1.0, 2.0]. Default 1.2.
     #[serde(default = "default_smoothing_ratio")]
     pub smoothing_ratio: Real,
+    /// Packing of the fluid before the first step (docs/theory.md eq. 12.1d):
+    /// `{ passes = N, coefficient = A }`, `passes` in [1, 10 000], `A` in (0, 0.2] (0.1).
+    /// Default: none (the lattice as built).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub packing: Option<Packing>,
 }
 
 fn default_smoothing_ratio() -> Real {
@@ -783,6 +788,7 @@ impl Case {
         let mut scene = Scene {
             spacing: dx,
             smoothing_length: self.particles.smoothing_ratio * dx,
+            packing: self.particles.packing,
             tank,
             fluid: self.fluid_blocks(),
             rest_density: self.fluid.density,

@@ -41,6 +41,15 @@ pub fn num(v: Real) -> String {
 /// Fewest particles allowed across a fluid region or the tank along any axis.
 pub const MIN_PARTICLES_ACROSS: Real = 4.0;
 
+/// Most packing passes a case may ask for (`particles.packing.passes`) [-]: each pass costs about
+/// a fifth of a step, and the passes a fitted body needs are in the hundreds (docs/theory.md
+/// §12.1).
+pub const MAX_PACKING_PASSES: usize = 10_000;
+
+/// Largest packing coefficient `A` (`particles.packing.coefficient`) [-]: repeated shifting with
+/// a constant `A h²` grew instead of relaxing at `A` = 0.5 (docs/theory.md §12.1).
+pub const MAX_PACKING_COEFFICIENT: Real = 0.2;
+
 /// Checks every value of a parsed case against its allowed range and the geometry for
 /// consistency. The first problem is returned, with the line of the offending field.
 pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
@@ -153,6 +162,20 @@ pub fn validate(loaded: &LoadedCase, text: &str) -> Result<(), CaseError> {
         1.0,
         2.0,
     )?;
+    if let Some(packing) = &c.particles.packing {
+        in_range(
+            "particles.packing.passes",
+            packing.passes as Real,
+            1.0,
+            MAX_PACKING_PASSES as Real,
+        )?;
+        in_range(
+            "particles.packing.coefficient",
+            packing.coefficient,
+            Real::MIN_POSITIVE,
+            MAX_PACKING_COEFFICIENT,
+        )?;
+    }
     vector("tank.min", &c.tank.min)?;
     vector("tank.max", &c.tank.max)?;
     for k in 0..d {

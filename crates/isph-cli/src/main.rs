@@ -372,6 +372,17 @@ fn execute_in_pool(cli: Cli) -> Result<()> {
                     },
                     out_dir.display()
                 );
+                if let Some(p) = summary.packed {
+                    isph_cli::say!(
+                        "packing: {} passes before the first step ({} fluid particles within 2h of the surface held), largest shift {:.3} Δx in the first, {:.3} Δx in the last; largest density error of the others {:.1} % before, {:.1} % after",
+                        p.passes,
+                        p.held,
+                        p.first_shift / loaded.case.particles.spacing,
+                        p.last_shift / loaded.case.particles.spacing,
+                        100.0 * p.density_error.0,
+                        100.0 * p.density_error.1
+                    );
+                }
                 for (body, [fx, fz, moment]) in summary.load_spikes() {
                     isph_cli::say!(
                         "loads of {body}: single-sample spikes F_x {fx}, F_z {fz}, M {moment} (samples off the median of 5 by more than 3 local RMS)"

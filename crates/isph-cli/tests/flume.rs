@@ -161,6 +161,52 @@ fn heeled_box_with_fitted_walls_carries_its_buoyancy() {
     );
 }
 
+/// The packing (`[particles] packing`, docs/theory.md eq. 12.1d) of the still water round the
+/// heeled fitted box of `heeled_box_with_fitted_walls_carries_its_buoyancy`: the lattice cut to
+/// the fitted walls leaves gaps (the fluid beside them 18 % short of ρ0, read by the summation
+/// density), the packing closes them to a few per cent, keeps every particle, and the water that
+/// settles from the packed start carries far less energy. Measured at Δx = 0.02 m, largest
+/// kinetic energy over 0.3–1.0 s: 0.113 J/m unpacked, 0.0050 J/m after 300 passes (22 times
+/// less); gated at 5 times. Neither is still water: the tank without the body holds 10⁻⁵ J/m,
+/// and both runs are stirred up from the box's waterline after 2–5 s (docs/theory.md §12.1).
+#[test]
+fn packing_closes_the_gaps_round_a_fitted_wall_and_the_water_starts_quieter() {
+    let corners = [(-0.15, -0.1), (0.15, -0.1), (0.15, 0.1), (-0.15, 0.1)];
+    let (_, structure) = heeled_fitted("box", &corners, Vector::<2>::new(0.6037, 0.4), 0.1);
+    let mut energy = Vec::new();
+    for packing in ["", "packing = { passes = 300 }"] {
+        let text = still_tank(&structure)
+            .replace("spacing = 0.02\n", &format!("spacing = 0.02\n{packing}\n"));
+        let loaded = parse(&text, Path::new("packed.toml"));
+        let (mut sim, _) = loaded.case.simulation().unwrap();
+        let n = sim.particles.fluid().len();
+        if let Some(report) = sim.packed {
+            assert!(
+                report.density_error.0 > 0.15 && report.density_error.1 < 0.05,
+                "{report:?}"
+            );
+            assert!(report.last_shift < 0.01 * 0.02, "{report:?}");
+        } else {
+            assert!(packing.is_empty(), "not packed");
+        }
+        let mut largest: Real = 0.0;
+        while sim.time < 1.0 {
+            sim.step().unwrap_or_else(|e| panic!("{e}"));
+            if sim.time >= 0.3 {
+                largest = largest.max(sim.energies().0);
+            }
+        }
+        assert_eq!(sim.particles.fluid().len(), n);
+        energy.push(largest);
+    }
+    assert!(
+        energy[1] < energy[0] / 5.0,
+        "largest kinetic energy over 0.3–1.0 s: unpacked {:.2e} J/m, packed {:.2e} J/m",
+        energy[0],
+        energy[1]
+    );
+}
+
 /// The load quadrature alone (eqs. 12.2–12.2b), without the flow: the exact hydrostatic pressure
 /// below a level is set on every particle of a heeled rectangle and of the rounded-bilge section
 /// (fitted walls, Δx = 0.02 m), and the load is measured at once. Its force and moment about the

@@ -80,6 +80,20 @@ fn implausible_physics_is_refused_naming_the_field() {
         dt.contains("field `time.dt_max`") && dt.contains("1e-300"),
         "{dt}"
     );
+    let passes =
+        refused(&dam_break().replace("[particles]", "[particles]\npacking = { passes = 0 }"));
+    assert!(
+        passes.contains("field `particles.packing.passes`") && passes.contains("[1, 10000]"),
+        "{passes}"
+    );
+    let a = refused(&dam_break().replace(
+        "[particles]",
+        "[particles]\npacking = { passes = 10, coefficient = 0.5 }",
+    ));
+    assert!(
+        a.contains("field `particles.packing.coefficient`") && a.contains("(0, 0.2]"),
+        "{a}"
+    );
     // Numbers in messages are short (no 310-digit f64::MIN_POSITIVE as the lower bound).
     let interval =
         refused(&dam_break().replace("output_interval = 0.004", "output_interval = 0.0"));

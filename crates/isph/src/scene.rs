@@ -15,7 +15,7 @@ use crate::particles::solids::{distance_to_boundary, Shape};
 use crate::pressure::solve::SolverParams;
 use crate::probes::Probe;
 use crate::simulation::{
-    FailurePolicy, Method, Params, Simulation, Stabilization, DEFAULT_REORDER_INTERVAL,
+    FailurePolicy, Method, Packing, Params, Simulation, Stabilization, DEFAULT_REORDER_INTERVAL,
 };
 use crate::waves::absorption::DampingZone;
 
@@ -39,6 +39,9 @@ pub struct Scene {
     pub spacing: Real,
     /// Smoothing length `h` \[m\].
     pub smoothing_length: Real,
+    /// Packing of the fluid before the first step (docs/theory.md eq. 12.1d); `None`: the
+    /// lattice as built.
+    pub packing: Option<Packing>,
     /// Inner box of the tank \[m\] (open at the top).
     pub tank: Aabb<2>,
     /// Fluid blocks with their initial velocities.
@@ -273,6 +276,7 @@ impl Scene {
         Scene {
             spacing,
             smoothing_length: DEFAULT_SMOOTHING_RATIO * spacing,
+            packing: None,
             tank,
             fluid,
             rest_density: WATER_DENSITY,
@@ -453,8 +457,18 @@ impl Scene {
     /// that reports them too).
     pub fn simulation(&self, bodies: &SceneBodies) -> Simulation<2> {
         let particles = build(&self.geometry(bodies), self.rest_density);
-        Simulation::new(self.params(bodies), particles)
+        let mut sim = Simulation::new(self.params(bodies), particles)
             .with_bodies(bodies.bodies.clone())
-            .with_coupling(self.coupling)
+            .with_coupling(self.coupling);
+        if let Some(packing) = &self.packing {
+            // Air: in the tank, outside every fluid region and every solid.
+            let air = |r: &Vector<2>| {
+                self.tank.contains(r)
+                    && !self.fluid.iter().any(|b| b.region.contains(r))
+                    && !bodies.solids.iter().any(|s| s.shape.contains(r))
+            };
+            sim.packed = Some(sim.pack(packing, air));
+        }
+        sim
     }
 }

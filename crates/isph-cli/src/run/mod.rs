@@ -67,6 +67,9 @@ pub struct RunSummary {
     pub n_particles: usize,
     /// Wall-clock time of the stepping loop \[s\].
     pub wall_seconds: Real,
+    /// What the packing before the first step did (`None`: the case asks for none, or the run
+    /// continued from a checkpoint).
+    pub packed: Option<isph::simulation::PackReport>,
     /// Steps whose PPE solve missed its tolerance.
     pub unconverged_steps: usize,
     /// Probe names, in column order.
@@ -647,6 +650,7 @@ pub fn run_until(
         n_fluid: sim.particles.fluid().len(),
         n_particles: sim.particles.len(),
         wall_seconds: resumed.as_ref().map_or(0.0, |r| r.wall_seconds),
+        packed: sim.packed.filter(|_| resumed.is_none()),
         unconverged_steps: resumed.as_ref().map_or(0, |r| r.unconverged_steps),
         probe_names: probe_names.clone(),
         probe_rows: resumed

@@ -4,6 +4,7 @@ mod checkpoint;
 mod diagnosis;
 pub mod energy;
 mod method;
+mod packing;
 mod params;
 mod report;
 mod scratch;
@@ -20,6 +21,7 @@ use crate::sph::kernel::Kernel;
 pub use checkpoint::{Checkpoint, RestoreError};
 pub use diagnosis::Suspect;
 pub use method::{Method, OperatorDensity, Stabilization, DEFAULT_MOMENT_GUARD};
+pub use packing::{PackReport, Packing, DEFAULT_PACKING_COEFFICIENT};
 pub use params::{FailurePolicy, Params, DEFAULT_REORDER_INTERVAL};
 pub use report::{StepError, StepReport, BLOW_UP_SPEED_RATIO};
 use scratch::Scratch;
@@ -53,6 +55,8 @@ pub struct Simulation<const D: usize> {
     pub steps: usize,
     /// Where the fluid's mechanical energy went, summed over the steps (docs/theory.md §7.6).
     pub energy: EnergyLedger,
+    /// What the packing before the first step did (`None`: not packed).
+    pub packed: Option<PackReport>,
     /// Largest `|g + ν∇²u|` of the last prediction (S2) [m s⁻²], the force limit of the next
     /// step's Δt (S0); `|g|` before the first step.
     force_bound: Real,
@@ -78,6 +82,7 @@ impl<const D: usize> Simulation<D> {
             time: 0.0,
             steps: 0,
             energy: EnergyLedger::default(),
+            packed: None,
             restored_order: None,
             scratch: Scratch::default(),
             stage_times: StageTimes::default(),

@@ -486,6 +486,13 @@ impl<const D: usize> Simulation<D> {
     /// S9: particle shifting at `r^{n+1}` with the Taylor correction of `u` (eq. 7.6–7.9).
     /// The caller skips it when shifting is off.
     pub(super) fn shift(&mut self, dt: Real) -> ShiftReport {
+        let shifting = self.params.method.shifting;
+        self.shift_with(&shifting, dt)
+    }
+
+    /// S9 with the shifting scheme `shifting` (the case's, or the packing's, docs/theory.md
+    /// §12.1, eq. 12.1d).
+    pub(super) fn shift_with(&mut self, shifting: &Shifting, dt: Real) -> ShiftReport {
         self.neighbors
             .evaluate(&self.kernel, &self.particles.position);
         let correction = self.correction();
@@ -507,7 +514,7 @@ impl<const D: usize> Simulation<D> {
             correction,
             dt,
         };
-        self.params.method.shifting.apply(
+        shifting.apply(
             &inputs,
             &mut p.position,
             &mut p.velocity,
