@@ -41,9 +41,9 @@ pub fn num(v: Real) -> String {
 /// Fewest particles allowed across a fluid region or the tank along any axis.
 pub const MIN_PARTICLES_ACROSS: Real = 4.0;
 
-/// Most packing passes a case may ask for (`particles.packing.passes`) [-]: each pass costs about
-/// a fifth of a step, and the passes a fitted body needs are in the hundreds (docs/theory.md
-/// §12.1).
+/// Most packing passes a case may ask for (`particles.packing.passes`) [-]: a pass costs a tenth
+/// to a fifth of a step (300 passes took 0.35 s for 1 100 fluid particles), and a fitted body
+/// needs a few hundred (docs/theory.md §12.1).
 pub const MAX_PACKING_PASSES: usize = 10_000;
 
 /// Largest packing coefficient `A` (`particles.packing.coefficient`) [-]: repeated shifting with

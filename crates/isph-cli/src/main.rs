@@ -374,9 +374,10 @@ fn execute_in_pool(cli: Cli) -> Result<()> {
                 );
                 if let Some(p) = summary.packed {
                     isph_cli::say!(
-                        "packing: {} passes before the first step ({} fluid particles within 2h of the surface held), largest shift {:.3} Δx in the first, {:.3} Δx in the last; largest density error of the others {:.1} % before, {:.1} % after",
+                        "packing: {} passes before the first step ({} fluid particles near walls off the lattice moved, {} of them within 2h of the surface along it only), largest shift {:.3} Δx in the first, {:.3} Δx in the last; largest density error of the others {:.1} % before, {:.1} % after",
                         p.passes,
-                        p.held,
+                        p.moving,
+                        p.near_surface,
                         p.first_shift / loaded.case.particles.spacing,
                         p.last_shift / loaded.case.particles.spacing,
                         100.0 * p.density_error.0,

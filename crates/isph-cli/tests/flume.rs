@@ -163,12 +163,13 @@ fn heeled_box_with_fitted_walls_carries_its_buoyancy() {
 
 /// The packing (`[particles] packing`, docs/theory.md eq. 12.1d) of the still water round the
 /// heeled fitted box of `heeled_box_with_fitted_walls_carries_its_buoyancy`: the lattice cut to
-/// the fitted walls leaves gaps (the fluid beside them 18 % short of ρ0, read by the summation
-/// density), the packing closes them to a few per cent, keeps every particle, and the water that
-/// settles from the packed start carries far less energy. Measured at Δx = 0.02 m, largest
-/// kinetic energy over 0.3–1.0 s: 0.113 J/m unpacked, 0.0050 J/m after 300 passes (22 times
-/// less); gated at 5 times. Neither is still water: the tank without the body holds 10⁻⁵ J/m,
-/// and both runs are stirred up from the box's waterline after 2–5 s (docs/theory.md §12.1).
+/// the fitted walls leaves gaps (the fluid beside them over 15 % short of ρ0, read by the
+/// summation density); the packing closes them to a few per cent, moves only the fluid near the
+/// box (the rest stays on its lattice sites, the surface row at its height), keeps every particle,
+/// and the water that settles from the packed start carries far less energy. Measured at
+/// Δx = 0.02 m, largest kinetic energy over 0.3–1.0 s: 0.0999 J/m unpacked, 0.00085 J/m after 300
+/// passes (118 times less); gated at 10 times. Neither stays still water for long: both are
+/// stirred up from the box's lower corner after 2–5 s (record 0047).
 #[test]
 fn packing_closes_the_gaps_round_a_fitted_wall_and_the_water_starts_quieter() {
     let corners = [(-0.15, -0.1), (0.15, -0.1), (0.15, 0.1), (-0.15, 0.1)];
@@ -186,6 +187,31 @@ fn packing_closes_the_gaps_round_a_fitted_wall_and_the_water_starts_quieter() {
                 "{report:?}"
             );
             assert!(report.last_shift < 0.01 * 0.02, "{report:?}");
+            // Only the fluid near the box moves: far from it every particle is on its lattice
+            // site, and the surface's top row keeps its height.
+            let p = &sim.particles;
+            let box_walls: Vec<Vector<2>> = p
+                .walls()
+                .filter(|&w| p.body[w] == 1)
+                .map(|w| p.position[w])
+                .collect();
+            for i in p.fluid() {
+                let r = p.position[i];
+                let site = (r / 0.02 - Vector::<2>::new(0.5, 0.5)).map(Real::round);
+                let on_site = (r / 0.02 - Vector::<2>::new(0.5, 0.5) - site).norm() < 1e-9;
+                // Beyond the band of two kernel supports (2 · 2h = 0.096 m) round the box's
+                // walls, measured from the lattice site, with half a spacing to spare.
+                let at = (site + Vector::<2>::new(0.5, 0.5)) * 0.02;
+                let far = box_walls.iter().all(|w| (at - w).norm() > 0.096 + 0.01);
+                assert!(on_site || !far, "particle at {r:?} moved, far from the box");
+                if site.y == 19.0 {
+                    assert!(
+                        (r.y - 0.39).abs() < 1e-12,
+                        "surface particle moved to {r:?}"
+                    );
+                }
+            }
+            assert!(report.moving > 100, "{report:?}");
         } else {
             assert!(packing.is_empty(), "not packed");
         }
@@ -199,8 +225,9 @@ fn packing_closes_the_gaps_round_a_fitted_wall_and_the_water_starts_quieter() {
         assert_eq!(sim.particles.fluid().len(), n);
         energy.push(largest);
     }
+    println!("largest kinetic energy over 0.3–1.0 s [J/m]: {energy:?}");
     assert!(
-        energy[1] < energy[0] / 5.0,
+        energy[1] < energy[0] / 10.0,
         "largest kinetic energy over 0.3–1.0 s: unpacked {:.2e} J/m, packed {:.2e} J/m",
         energy[0],
         energy[1]

@@ -9,7 +9,7 @@ use crate::bodies::motion::{largest_excursion, Drive, Paddle};
 use crate::bodies::{Coupling, Floating, Hold, Motion, PoseFn, RigidBody, Spring};
 use crate::fluid::time_step::TimeStepParams;
 use crate::math::{Real, Vector};
-use crate::particles::fitted::Layout;
+use crate::particles::fitted::{Layout, FITTED_FLUID_CLEARANCE};
 use crate::particles::lattice::{build, Aabb, FluidBlock, Geometry, PaddleSpec, SolidSpec};
 use crate::particles::solids::{distance_to_boundary, Shape};
 use crate::pressure::solve::SolverParams;
@@ -420,6 +420,11 @@ impl Scene {
             fluid: self.fluid.clone(),
             paddle: bodies.paddle,
             solids: bodies.solids.clone(),
+            fitted_clearance: if self.packing.is_some() {
+                0.0
+            } else {
+                FITTED_FLUID_CLEARANCE
+            },
         }
     }
 
@@ -467,7 +472,7 @@ impl Scene {
                     && !self.fluid.iter().any(|b| b.region.contains(r))
                     && !bodies.solids.iter().any(|s| s.shape.contains(r))
             };
-            sim.packed = Some(sim.pack(packing, air));
+            sim.packed = Some(sim.pack(packing, air, self.tank.min));
         }
         sim
     }

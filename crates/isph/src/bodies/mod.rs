@@ -718,6 +718,7 @@ mod tests {
                 body: 1,
                 layout: Default::default(),
             }],
+            fitted_clearance: crate::particles::fitted::FITTED_FLUID_CLEARANCE,
         };
         let (mass, stiffness, v0): (Real, Real, Real) = (2.0, 50.0, 0.1);
         let omega = (stiffness / mass).sqrt();

@@ -259,6 +259,7 @@ mod tests {
                 body: 1,
                 layout: Default::default(),
             }],
+            fitted_clearance: crate::particles::fitted::FITTED_FLUID_CLEARANCE,
         };
         let particles = build(&geometry, 1000.0);
         let kernel = Kernel::<2>::new(1.2 * DX);

@@ -8,7 +8,7 @@
 //! up to its faces.
 
 use crate::math::{Real, Vector};
-use crate::particles::fitted::{fitted_particles, Layout, FITTED_FLUID_CLEARANCE};
+use crate::particles::fitted::{fitted_particles, Layout};
 use crate::particles::solids::{distance_to_boundary, solid_particles, Lattice, Shape};
 use crate::particles::surface::SurfaceMoments;
 use crate::particles::{NewParticle, ParticleKind, Particles};
@@ -65,6 +65,11 @@ pub struct Geometry<const D: usize> {
     pub paddle: Option<PaddleSpec>,
     /// Solid structures inside the tank (2D only).
     pub solids: Vec<SolidSpec>,
+    /// Band outside a fitted solid's edges where no fluid cell is filled, in units of Δx [-]:
+    /// [`FITTED_FLUID_CLEARANCE`], or 0 for fluid that is packed before the first step (the
+    /// cells up to the edge: the right volume of water; the packing puts back what is too close,
+    /// docs/theory.md eq. 12.1d).
+    pub fitted_clearance: Real,
 }
 
 /// The wavemaker paddle made of the tank's min-x wall.
@@ -282,7 +287,7 @@ pub fn build<const D: usize>(geometry: &Geometry<D>, rho0: Real) -> Particles<D>
             });
         }
     }
-    let clearance = FITTED_FLUID_CLEARANCE * dx;
+    let clearance = geometry.fitted_clearance * dx;
     let in_solid = |p: &Vector<D>| {
         geometry.solids.iter().any(|s| {
             let q = plane(p);
@@ -418,6 +423,7 @@ mod tests {
             }],
             paddle: None,
             solids: Vec::new(),
+            fitted_clearance: crate::particles::fitted::FITTED_FLUID_CLEARANCE,
         }
     }
 

@@ -250,6 +250,7 @@ pub(crate) fn test_tank(dx: Real) -> (crate::particles::lattice::Geometry<2>, Pa
         }],
         paddle: None,
         solids: Vec::new(),
+        fitted_clearance: crate::particles::fitted::FITTED_FLUID_CLEARANCE,
     };
     let params = Params {
         rest_density: 1000.0,

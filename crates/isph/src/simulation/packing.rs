@@ -23,29 +23,32 @@ pub struct Packing {
 /// shifting of a perturbed lattice relaxes (at 0.5 it grew to the cap; `fluid::shifting` tests).
 pub const DEFAULT_PACKING_COEFFICIENT: Real = 0.1;
 
+/// Width of the band round the wall particles off the lattice in which the packing moves the
+/// fluid, in kernel supports `2h` [-]. Farther out the lattice is left as it is: it is a fixed
+/// point of the shift, but an unstable one, and 300 passes over the whole tank turned it into a
+/// disordered packing whose summation density reads 1 % below ρ0 everywhere, which the first
+/// solve's density-invariant source answered with −28 kPa at the bottom of a 0.4 m tank.
+pub const BAND: Real = 2.0;
+
 fn default_coefficient() -> Real {
     DEFAULT_PACKING_COEFFICIENT
 }
 
 impl Packing {
     /// The shifting of one pass: Lind et al. (2012) with its default weights and cap, the
-    /// constant coefficient `A h²`, the velocity carried unchanged. The particles the pass holds
-    /// are given to it as free-surface ones (whose shift the rule of eq. 7.8 cancels).
+    /// constant coefficient `A h²`, the velocity carried unchanged, and no particle taken for a
+    /// surface one (the packing keeps the surface itself, [`Simulation::pack`]).
     fn shifting(&self) -> Shifting {
         match Shifting::LIND2012_DEFAULT {
             Shifting::Lind2012 {
-                r,
-                n,
-                div_r_threshold,
-                max_shift,
-                ..
+                r, n, max_shift, ..
             } => Shifting::Lind2012 {
                 diffusion: Diffusion::Constant {
                     a: self.coefficient,
                 },
                 r,
                 n,
-                div_r_threshold,
+                div_r_threshold: Real::NEG_INFINITY,
                 max_shift,
                 taylor: Taylor::Pressure,
             },
@@ -59,14 +62,17 @@ impl Packing {
 pub struct PackReport {
     /// Passes made [-].
     pub passes: usize,
-    /// Fluid particles held in place, within `2h` of air [-].
-    pub held: usize,
+    /// Fluid particles within [`BAND`] kernel supports of a wall particle off the lattice, the
+    /// only ones that move [-].
+    pub moving: usize,
+    /// Of those, the ones within `2h` of air, shifted along the surface only [-].
+    pub near_surface: usize,
     /// Largest `|δr|` of the first pass \[m\].
     pub first_shift: Real,
     /// Largest `|δr|` of the last pass \[m\].
     pub last_shift: Real,
     /// Largest `|ρ/ρ0 − 1|` (eq. 3.1) over the fluid particles that were free to move, before
-    /// and after [-].
+    /// and after, away from the surface [-].
     pub density_error: (Real, Real),
 }
 
@@ -92,6 +98,7 @@ impl<const D: usize> Simulation<D> {
         &mut self,
         packing: &Packing,
         is_air: impl Fn(&Vector<D>) -> bool + Sync,
+        lattice_origin: Vector<D>,
     ) -> PackReport {
         assert_eq!(self.steps, 0, "packing is for the initial particles");
         let shifting = packing.shifting();
@@ -110,54 +117,101 @@ impl<const D: usize> Simulation<D> {
             .collect();
         let p = &mut self.particles;
         let (walls, fluid) = (p.walls(), p.fluid());
+        let f0 = fluid.start;
+        // The direction of the nearest air seen from each fluid particle (the mean of the
+        // nearest air samples; zero away from the air).
+        let towards_air: Vec<Vector<D>> = p.position[fluid.clone()]
+            .par_iter()
+            .map(|r| {
+                let air: Vec<&Vector<D>> = offsets.iter().filter(|o| is_air(&(r + *o))).collect();
+                let nearest = air.iter().map(|o| o.norm()).fold(Real::INFINITY, Real::min);
+                air.iter()
+                    .filter(|o| o.norm() <= nearest + 1e-9 * dx)
+                    .fold(Vector::<D>::zeros(), |s, o| s + *o)
+                    .try_normalize(0.0)
+                    .unwrap_or_else(Vector::<D>::zeros)
+            })
+            .collect();
+        // The wall particles off the fluid's lattice (sites at `origin + (k + ½) Δx`), and the
+        // fluid within `BAND` supports of one: the only fluid that moves.
+        let off_lattice: Vec<Vector<D>> = p.position[walls.clone()]
+            .iter()
+            .filter(|r| {
+                let s = (*r - lattice_origin) / dx;
+                (0..D).any(|c| (s[c] - 0.5 - (s[c] - 0.5).round()).abs() > 1e-6)
+            })
+            .copied()
+            .collect();
+        let band = BAND * support;
+        let moves: Vec<bool> = p.position[fluid.clone()]
+            .par_iter()
+            .map(|r| off_lattice.iter().any(|w| (r - w).norm() < band))
+            .collect();
         let (position, normal) = (&p.position, &p.normal);
         p.free_surface
             .par_iter_mut()
             .enumerate()
-            .for_each(|(i, flag)| {
-                let r = position[i];
-                *flag = if fluid.contains(&i) {
-                    offsets.iter().any(|o| is_air(&(r + o)))
-                } else {
-                    walls.contains(&i) && is_air(&(r + normal[i] * dx))
-                };
+            .for_each(|(i, dry)| {
+                *dry = walls.contains(&i) && is_air(&(position[i] + normal[i] * dx))
             });
-        let flags = p.free_surface.clone();
-        let held = fluid.clone().filter(|&i| flags[i]).count();
+        // The fluid the density error is reported for: moving, away from the air.
+        let reported: Vec<bool> = (0..p.len())
+            .map(|i| {
+                fluid.contains(&i) && moves[i - f0] && towards_air[i - f0] == Vector::<D>::zeros()
+            })
+            .collect();
         let mut report = PackReport {
-            held,
-            density_error: (self.free_density_error(&flags), 0.0),
+            moving: moves.iter().filter(|&&m| m).count(),
+            near_surface: (0..fluid.len())
+                .filter(|&k| moves[k] && towards_air[k] != Vector::<D>::zeros())
+                .count(),
+            density_error: (self.free_density_error(&reported), 0.0),
             ..PackReport::default()
         };
+        let mut before = Vec::with_capacity(fluid.len());
         for pass in 0..packing.passes {
-            let shift = self.shift_with(&shifting, 0.0);
+            before.clear();
+            before.extend_from_slice(&self.particles.position[fluid.clone()]);
+            self.shift_with(&shifting, 0.0);
+            let shift = self.particles.position[fluid.clone()]
+                .par_iter_mut()
+                .zip(before.par_iter())
+                .zip(towards_air.par_iter())
+                .zip(moves.par_iter())
+                .map(|(((r, r0), n), &moves)| {
+                    let delta = if moves { *r - r0 } else { Vector::<D>::zeros() };
+                    let along = delta - n * n.dot(&delta);
+                    *r = r0 + along;
+                    along.norm()
+                })
+                .reduce(|| 0.0, Real::max);
             self.enforce_non_penetration();
             if pass == 0 {
-                report.first_shift = shift.max_shift;
+                report.first_shift = shift;
             }
-            report.last_shift = shift.max_shift;
+            report.last_shift = shift;
             report.passes = pass + 1;
         }
         self.neighbors
             .evaluate(&self.kernel, &self.particles.position);
-        report.density_error.1 = self.free_density_error(&flags);
+        report.density_error.1 = self.free_density_error(&reported);
         self.refresh_neighbors();
         report
     }
 
     /// Largest `|ρ/ρ0 − 1|` (eq. 3.1, at the positions of the last neighbour evaluation) over
-    /// the fluid particles not `held` [-].
-    fn free_density_error(&mut self, held: &[bool]) -> Real {
+    /// the fluid particles that are `reported` [-].
+    fn free_density_error(&mut self, reported: &[bool]) -> Real {
         self.neighbors
             .evaluate(&self.kernel, &self.particles.position);
         self.sum_density();
         let p = &self.particles;
         let (f0, rho0) = (p.fluid().start, self.params.rest_density);
         max_by(p.fluid().len(), |k| {
-            if held[f0 + k] {
-                0.0
-            } else {
+            if reported[f0 + k] {
                 (p.density[f0 + k] / rho0 - 1.0).abs()
+            } else {
+                0.0
             }
         })
     }
@@ -200,7 +254,7 @@ mod tests {
         assert_eq!(report.passes, 50);
         assert!(report.first_shift < 1e-12, "{report:?}");
         assert!(report.density_error.1 < 1e-3, "{report:?}");
-        assert_eq!(report.held, 2 * 60, "{report:?}");
+        assert_eq!((report.moving, report.near_surface), (0, 0), "{report:?}");
         let p = &sim.particles;
         for i in p.fluid() {
             let r = p.position[i] / 0.02 - Vector::<2>::new(0.5, 0.5);
