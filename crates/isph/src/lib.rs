@@ -18,6 +18,7 @@
 //!     }],
 //!     paddle: None,
 //!     solids: Vec::new(),
+//!     fitted_clearance: isph::particles::fitted::FITTED_FLUID_CLEARANCE,
 //! };
 //! let particles = build(&geometry, 1000.0);
 //! assert_eq!(particles.fluid().len(), 20 * 10);
