@@ -80,14 +80,17 @@ impl<const D: usize> Simulation<D> {
     /// Packs the fluid before the first step (docs/theory.md eq. 12.1d), `passes` times: the
     /// shift `δr_i = −A h² ∇C_i` of Lind et al. (2012) (eq. 7.6, capped at 0.2 Δx), then the
     /// kinematic wall condition (eq. 5.4). Walls, dummies and bodies do not move; pressures are
-    /// Taylor-corrected (zero at rest), velocities carried unchanged. A lattice of fluid between
-    /// lattice walls is a fixed point (`∇C = 0`), so what moves is the fluid cut to a wall that
-    /// is not on the lattice (a fitted polygon, eq. 12.1b).
+    /// Taylor-corrected (zero at rest), velocities carried unchanged.
+    ///
+    /// Only the fluid within [`BAND`] kernel supports of a wall particle off the lattice (sites
+    /// at `lattice_origin + (k + ½) Δx`: a fitted polygon's, eq. 12.1b) moves; the rest of the
+    /// lattice is left as it is.
     ///
     /// Where the water meets air its support is cut and `∇C` points into the air: repeated
     /// shifts there would lift the surface. So a fluid particle within `2h` of a point where
     /// `is_air` holds (a point of the tank that no fluid region and no solid covers: the initial
-    /// free surface, sampled every `Δx/2`) is held, and a wall particle counts as dry (it and its
+    /// free surface, sampled every `Δx/2`) moves only along the surface: its shift less the
+    /// component towards the nearest air samples. A wall particle counts as dry (it and its
     /// dummies do not occupy, as for eq. 7.6 in a step) when the point `Δx` in front of it is air.
     /// The case's own surface rule (eq. 4.1) cannot tell: the gaps next to a fitted wall lower
     /// the density of the fluid beside it to 0.82 ρ0, as low as the surface's top row reads
